@@ -1,0 +1,1 @@
+"""One folder per algorithm: ``<algo>/<algo>.py`` holds the training function, ``<algo>/core.py`` the networks."""

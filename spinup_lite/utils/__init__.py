@@ -1,0 +1,1 @@
+"""Shared helpers: logging, saving, parallel training, launching, watching and plotting."""
