@@ -20,6 +20,7 @@ import os
 import socket
 import subprocess
 import sys
+import time
 
 import numpy as np
 import torch
@@ -55,8 +56,8 @@ def fork(n):
 
     Does nothing when ``n <= 1`` or when this process already belongs to a group (it was started by
     ``fork`` itself or by ``torchrun``). Otherwise the parent starts ``n`` copies of ``sys.argv`` with the
-    rendezvous variables set, waits for all of them, and exits with the first non-zero exit code (after
-    stopping the others), or 0.
+    rendezvous variables set, waits for all of them, and exits with the exit code of the first process to
+    fail (after stopping the others), or 0.
 
     Args:
         n (int): number of processes.
@@ -73,13 +74,20 @@ def fork(n):
         children.append(subprocess.Popen([sys.executable] + sys.argv, env=child_env))
     status = 0
     try:
-        for child in children:
-            code = child.wait()
-            if code != 0 and status == 0:
-                status = code
-                for other in children:  # one rank failed: the others would wait for it forever
-                    if other.poll() is None:
+        running = list(children)
+        while running:
+            for child in list(running):
+                code = child.poll()
+                if code is None:
+                    continue
+                running.remove(child)
+                if code != 0 and status == 0:
+                    # The first rank to fail decides the exit status; the others would wait for it
+                    # forever (or fail with a less useful error), so stop them.
+                    status = code
+                    for other in running:
                         other.terminate()
+            time.sleep(0.05)
     except KeyboardInterrupt:
         for child in children:
             child.terminate()
