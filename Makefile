@@ -1,0 +1,46 @@
+# The course's commands. Each one sets up what it needs first (a virtual environment in .venv with
+# requirements.txt and the package installed in editable mode, plus a few Debian packages).
+#
+#   make setup           create .venv and install everything (re-runs only when requirements change)
+#   make test            everything CI checks: tests, notebooks, book build, browser check
+#   make book            fetch MathJax, execute every chapter, build the site into _build/html/
+#   make notebooks       regenerate notebooks/en/*.ipynb and notebooks/zh/*.ipynb from book/ (no outputs)
+#   make browser-check   open the built site in headless Chromium and check it (run `make book` first)
+#
+# With CI=true the build executes every notebook from scratch instead of using the execution cache.
+
+VENV ?= .venv
+
+PYTHON ?= python3
+
+# Use the project's virtual environment, whether or not it is activated (it may not exist yet when make
+# starts: `setup` creates it).
+export PATH := $(abspath $(VENV))/bin:$(PATH)
+
+.PHONY: setup test book notebooks browser-check book-clean
+
+setup: $(VENV)/.setup-done
+
+$(VENV)/.setup-done: requirements.txt pyproject.toml scripts/system_deps.sh
+	scripts/system_deps.sh
+	$(PYTHON) -m venv $(VENV)
+	$(VENV)/bin/python -m pip install --quiet --upgrade pip
+	$(VENV)/bin/python -m pip install --quiet -r requirements.txt
+	$(VENV)/bin/python -m pip install --quiet --no-deps -e .
+	touch $@
+
+test: setup
+	scripts/test.sh
+
+book: setup
+	scripts/book/build.sh
+
+notebooks:
+	python scripts/book/make_notebooks.py
+
+browser-check:
+	python scripts/book/browser_check.py
+
+# Remove the built site and the execution cache (MathJax in book/_vendor/ is kept).
+book-clean:
+	rm -rf _build

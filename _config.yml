@@ -1,0 +1,88 @@
+# Jupyter Book 1.x configuration for the spinup-lite course (English + 简体中文).
+# Build with `make book`; the site lands in _build/html/ (entry page: _build/html/index.html).
+
+title: "Spinning Up Lite"
+author: "spinup-lite contributors"
+copyright: "2025"
+logo: ""
+
+# Only the pages listed in _toc.yml are part of the book: the repository root also holds the
+# package, the tests and the generated notebooks/, none of which Sphinx should read.
+only_build_toc_files: true
+exclude_patterns:
+  - ".*"          # hidden folders: .venv, .pytest_cache, .git, ...
+  - notebooks
+  - spinup_lite
+  - tests
+  - scripts
+  - data
+  - node_modules
+  - "**/_vendor"
+  - "**.ipynb_checkpoints"
+
+execute:
+  # Locally: re-run a page only when its code changed (the cache lives in _build/.jupyter_cache).
+  # In CI (CI=true) book/_ext/ci_execution.py switches this to "force": every cell runs from scratch.
+  execute_notebooks: cache
+  timeout: 120
+  allow_errors: false
+  raise_on_error: true   # any cell error stops the build (on top of -W turning warnings into errors)
+  show_tb: true
+  stderr_output: show
+  run_in_temp: false
+
+parse:
+  myst_enable_extensions:
+    - colon_fence
+    - dollarmath
+    - amsmath
+    - substitution
+  myst_dmath_double_inline: true
+
+html:
+  use_repository_button: false
+  use_issues_button: false
+  use_edit_page_button: false
+  use_multitoc_numbering: false
+  home_page_in_navbar: true
+  extra_footer: ""
+  comments:
+    hypothesis: false
+    utterances: false
+
+# No launch service: the site must work offline, and readers open notebooks/ in their own Jupyter.
+launch_buttons:
+  binderhub_url: ""
+  jupyterhub_url: ""
+  colab_url: ""
+  thebe: false
+
+repository:
+  url: ""
+  path_to_book: ""
+  branch: main
+
+sphinx:
+  # Merge the `config` below into what Jupyter Book generates instead of replacing whole settings
+  # (html_theme_options in particular).
+  recursive_update: true
+  local_extensions:
+    twin_links: book/_ext
+    ci_execution: book/_ext
+    notebook_download: book/_ext
+  config:
+    # Serve MathJax 3 from the build itself (copied from the npm package by scripts/book/fetch_mathjax.sh):
+    # the default CDN cannot be reached in CI. Relative to _static/.
+    mathjax_path: mathjax/tex-chtml.js
+    html_static_path:
+      - book/_static
+      - book/_vendor/static
+    # ipywidgets need a live kernel; the static page shows the default plot instead, so do not pull the
+    # widget manager from a CDN.
+    nb_ipywidgets_js: {}
+    html_theme_options:
+      use_download_button: true
+      use_fullscreen_button: true
+      use_sidenotes: false
+      show_toc_level: 2
+      navigation_with_keys: false

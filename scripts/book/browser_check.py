@@ -1,0 +1,415 @@
+"""Check the built course website in a real browser (headless Chromium) and crawl its links.
+
+Run after `make book`:  python scripts/book/browser_check.py  (or `make browser-check`).
+
+1. Link crawl (no browser): every internal href/src in _build/html/*.html must point to an existing file
+   (and, for links to a page with a #fragment, to an existing id); no page may load a script, stylesheet,
+   font or image from another host, since the site must work offline.
+2. Browser: serve _build/html on 127.0.0.1 with `python -m http.server`, start Debian's chromium through
+   chromedriver (the W3C WebDriver protocol, spoken here with urllib, so no extra Python package), and for
+   every chapter in book/en and book/zh check that
+   - the page title and the <h1> match the chapter's first heading;
+   - every math element has been typeset by MathJax (an <mjx-container> inside, no error);
+   - every image produced by a notebook cell has loaded, and twins show the same number of them;
+   - the .ipynb download link works and code cells have copy buttons;
+   - the page fetched nothing from another host;
+   - clicking the language link lands on the twin page, in the other language.
+   At least one page per language must have rendered math and a plot, so the check cannot pass vacuously.
+
+Exits 0 when everything holds, otherwise prints every failure and exits 1.
+Needs: `apt-get install chromium chromium-driver`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import shutil
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.error
+import urllib.request
+from html.parser import HTMLParser
+from pathlib import Path
+from urllib.parse import unquote, urljoin, urlsplit
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+SITE = REPO_ROOT / "_build" / "html"
+LANGUAGES = {"en": {"twin": "zh", "lang": "en"}, "zh": {"twin": "en", "lang": "zh-Hans"}}
+
+CHROMIUM_ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+    "--disable-dev-shm-usage",
+    "--window-size=1280,1000",
+    # Every host but our local server is unreachable, so a page that needs a CDN visibly breaks.
+    "--host-resolver-rules=MAP * ~NOTFOUND, EXCLUDE 127.0.0.1",
+]
+
+
+class CheckFailed(Exception):
+    """One failed expectation; the message says which page and what was wrong."""
+
+
+# --------------------------------------------------------------------------------------------------
+# Part 1: crawl the static HTML
+
+
+class LinkCollector(HTMLParser):
+    """Collect link targets (with the tag and rel they come from) and element ids of one HTML page."""
+
+    LINK_ATTRIBUTES = {"a": "href", "link": "href", "script": "src", "img": "src", "iframe": "src", "source": "src"}
+
+    def __init__(self) -> None:
+        super().__init__(convert_charrefs=True)
+        self.links: list[tuple[str, str, str]] = []  # (tag, rel, url)
+        self.ids: set[str] = set()
+
+    def handle_starttag(self, tag, attrs):
+        attributes = dict(attrs)
+        if attributes.get("id"):
+            self.ids.add(attributes["id"])
+        if tag == "a" and attributes.get("name"):
+            self.ids.add(attributes["name"])
+        attribute = self.LINK_ATTRIBUTES.get(tag)
+        if attribute and attributes.get(attribute):
+            self.links.append((tag, (attributes.get("rel") or "").lower(), attributes[attribute]))
+
+
+def parse_page(path: Path) -> LinkCollector:
+    collector = LinkCollector()
+    collector.feed(path.read_text(encoding="utf-8", errors="replace"))
+    return collector
+
+
+def is_external(url: str) -> bool:
+    parts = urlsplit(url)
+    return bool(parts.scheme or parts.netloc)
+
+
+def site_pages(site: Path) -> list[Path]:
+    """The HTML pages of the site (_static/ holds theme assets, including Jinja macro files, not pages)."""
+    return sorted(page for page in site.rglob("*.html") if "_static" not in page.relative_to(site).parts)
+
+
+def crawl_links(site: Path) -> list[str]:
+    """Return a list of problems: broken internal links and resources loaded from other hosts."""
+    problems = []
+    pages = site_pages(site)
+    parsed = {page: parse_page(page) for page in pages}
+    for page, collector in parsed.items():
+        where = page.relative_to(site)
+        for tag, rel, url in collector.links:
+            if is_external(url):
+                scheme = urlsplit(url).scheme
+                loads_resource = tag != "a" and not (tag == "link" and rel in {"canonical", "alternate"})
+                if loads_resource and scheme in {"http", "https", ""}:
+                    problems.append(f"{where}: loads {url} from another host (the site must work offline)")
+                continue
+            parts = urlsplit(url)
+            if not parts.path:  # a fragment on the same page
+                target = page
+            else:
+                target = (page.parent / unquote(parts.path)).resolve()
+                if target.is_dir():
+                    target = target / "index.html"
+            if not target.is_file():
+                problems.append(f"{where}: broken link {url!r} (no file {target})")
+                continue
+            fragment = unquote(parts.fragment)
+            if fragment and target.suffix == ".html":
+                target_ids = parsed[target].ids if target in parsed else parse_page(target).ids
+                if fragment not in target_ids:
+                    problems.append(f"{where}: link {url!r} points to a missing anchor #{fragment}")
+    if not pages:
+        problems.append(f"no HTML pages under {site}: run `make book` first")
+    return problems
+
+
+# --------------------------------------------------------------------------------------------------
+# Part 2: a minimal W3C WebDriver client
+
+
+class WebDriver:
+    """Just the WebDriver commands this check needs, sent to chromedriver over HTTP."""
+
+    def __init__(self, base_url: str) -> None:
+        self.base_url = base_url
+        self.session_id: str | None = None
+
+    def _request(self, method: str, path: str, payload: dict | None = None, timeout: float = 120):
+        data = json.dumps(payload).encode() if payload is not None else None
+        request = urllib.request.Request(
+            self.base_url + path, data=data, method=method, headers={"Content-Type": "application/json"}
+        )
+        try:
+            with urllib.request.urlopen(request, timeout=timeout) as response:
+                return json.loads(response.read().decode())["value"]
+        except urllib.error.HTTPError as error:
+            detail = json.loads(error.read().decode() or "{}").get("value", {})
+            raise CheckFailed(f"WebDriver {method} {path}: {detail.get('error')}: {detail.get('message')}") from None
+
+    def start(self, chromium_binary: str, user_data_dir: str) -> None:
+        capabilities = {
+            "browserName": "chrome",
+            "goog:chromeOptions": {"binary": chromium_binary, "args": CHROMIUM_ARGS + [f"--user-data-dir={user_data_dir}"]},
+        }
+        value = self._request("POST", "/session", {"capabilities": {"alwaysMatch": capabilities}})
+        self.session_id = value["sessionId"]
+
+    def quit(self) -> None:
+        if self.session_id:
+            with contextlib.suppress(Exception):
+                self._request("DELETE", f"/session/{self.session_id}", timeout=30)
+            self.session_id = None
+
+    def _session(self, method: str, path: str, payload: dict | None = None):
+        return self._request(method, f"/session/{self.session_id}{path}", payload)
+
+    def open(self, url: str) -> None:
+        self._session("POST", "/url", {"url": url})
+
+    def current_url(self) -> str:
+        return self._session("GET", "/url")
+
+    def title(self) -> str:
+        return self._session("GET", "/title")
+
+    def run(self, script: str, *args):
+        """Run JavaScript in the page (the body of a function) and return its result."""
+        return self._session("POST", "/execute/sync", {"script": script, "args": list(args)})
+
+    def click(self, css_selector: str) -> None:
+        element = self._session("POST", "/element", {"using": "css selector", "value": css_selector})
+        element_id = next(iter(element.values()))
+        self._session("POST", f"/element/{element_id}/click", {})
+
+    def wait_for(self, script: str, timeout: float, what: str):
+        """Poll a script until it returns something truthy; fail with `what` after `timeout` seconds."""
+        deadline = time.monotonic() + timeout
+        while True:
+            result = self.run(script)
+            if result:
+                return result
+            if time.monotonic() > deadline:
+                raise CheckFailed(f"timed out after {timeout:.0f} s waiting for {what}")
+            time.sleep(0.25)
+
+
+# --------------------------------------------------------------------------------------------------
+# Part 3: what a chapter page must show
+
+# Returns a summary of the page once it has loaded and MathJax has finished (or null while waiting).
+PAGE_STATE_SCRIPT = """
+if (document.readyState !== 'complete') return null;
+const mathElements = Array.from(document.querySelectorAll('article .math'));
+if (mathElements.length > 0) {
+  if (!(window.MathJax && MathJax.startup && MathJax.startup.promise)) return null;
+  if (mathElements.some(el => !el.querySelector('mjx-container'))) return null;
+}
+const heading = document.querySelector('article h1');
+const outputImages = Array.from(document.querySelectorAll('article .cell_output img'));
+const ownOrigin = window.location.origin;
+return {
+  h1: heading ? heading.textContent.replace(/[#¶\\s]+$/, '').trim() : null,
+  lang: document.documentElement.lang,
+  math: mathElements.length,
+  mathErrors: document.querySelectorAll('mjx-merror').length,
+  images: outputImages.length,
+  brokenImages: outputImages.filter(img => !(img.complete && img.naturalWidth > 0)).map(img => img.src),
+  copyButtons: document.querySelectorAll('button.copybtn').length,
+  codeBlocks: document.querySelectorAll('article div.highlight').length,
+  notebookLink: (document.querySelector('a[href$=".ipynb"]') || {}).href || null,
+  twinLink: (document.querySelector('.twin-language-link a') || {}).href || null,
+  foreignRequests: performance.getEntriesByType('resource').map(e => e.name)
+                     .filter(name => !name.startsWith(ownOrigin) && !name.startsWith('data:')),
+};
+"""
+
+
+def chapter_title(source: Path) -> str:
+    """The text of the first `# ` heading of a chapter's Markdown source."""
+    for line in source.read_text(encoding="utf-8").splitlines():
+        if line.startswith("# "):
+            return line[2:].strip()
+    raise CheckFailed(f"{source} has no '# ' title")
+
+
+def check_page(driver: WebDriver, base_url: str, language: str, name: str, timeout: float) -> dict:
+    """Open one chapter page, check everything that does not involve navigation, return its state."""
+    page = f"book/{language}/{name}.html"
+    expected_title = chapter_title(REPO_ROOT / "book" / language / f"{name}.md")
+    driver.open(f"{base_url}/{page}")
+    state = driver.wait_for(PAGE_STATE_SCRIPT, timeout, f"{page} to load and typeset its math")
+
+    def expect(condition: bool, message: str) -> None:
+        if not condition:
+            raise CheckFailed(f"{page}: {message}")
+
+    title = driver.title()
+    expect(title.startswith(expected_title), f"title {title!r} does not start with {expected_title!r}")
+    expect(state["h1"] == expected_title, f"<h1> is {state['h1']!r}, expected {expected_title!r}")
+    expect(state["lang"] == LANGUAGES[language]["lang"], f"<html lang> is {state['lang']!r}")
+    expect(state["mathErrors"] == 0, f"MathJax reported {state['mathErrors']} error(s)")
+    expect(not state["brokenImages"], f"images did not load: {state['brokenImages']}")
+    expect(state["codeBlocks"] == 0 or state["copyButtons"] >= state["codeBlocks"],
+           f"{state['copyButtons']} copy buttons for {state['codeBlocks']} code blocks")
+    expect(not state["foreignRequests"], f"fetched from other hosts: {state['foreignRequests']}")
+    expect(state["twinLink"] is not None, "no language link (.twin-language-link a)")
+    expect(state["notebookLink"] is not None, "no .ipynb download link")
+    with urllib.request.urlopen(state["notebookLink"], timeout=30) as response:
+        notebook = json.loads(response.read().decode("utf-8"))
+    expect("cells" in notebook and notebook["cells"], f"{state['notebookLink']} is not a notebook")
+    return state
+
+
+def check_twin_link(driver: WebDriver, base_url: str, language: str, name: str, timeout: float) -> None:
+    """From a chapter page, click the language link and check we land on its twin."""
+    twin = LANGUAGES[language]["twin"]
+    page, twin_page = f"book/{language}/{name}.html", f"book/{twin}/{name}.html"
+    driver.open(f"{base_url}/{page}")
+    driver.wait_for("return document.readyState === 'complete'", timeout, f"{page} to load")
+    driver.click(".twin-language-link a")
+    driver.wait_for(
+        f"return document.readyState === 'complete' && location.pathname.endsWith({json.dumps('/' + twin_page)})",
+        timeout, f"the language link on {page} to open {twin_page}",
+    )
+    heading = driver.run("const h = document.querySelector('article h1'); "
+                         "return h ? h.textContent.replace(/[#¶\\s]+$/, '').trim() : null;")
+    expected = chapter_title(REPO_ROOT / "book" / twin / f"{name}.md")
+    if heading != expected:
+        raise CheckFailed(f"the language link on {page} led to a page titled {heading!r}, expected {expected!r}")
+    lang = driver.run("return document.documentElement.lang;")
+    if lang != LANGUAGES[twin]["lang"]:
+        raise CheckFailed(f"the language link on {page} led to a page with lang={lang!r}")
+
+
+# --------------------------------------------------------------------------------------------------
+# Processes
+
+
+def free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def wait_for_http(url: str, timeout: float, what: str) -> None:
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            with urllib.request.urlopen(url, timeout=5):
+                return
+        except (urllib.error.URLError, ConnectionError, OSError):
+            if time.monotonic() > deadline:
+                raise CheckFailed(f"{what} did not answer at {url} within {timeout:.0f} s") from None
+            time.sleep(0.2)
+
+
+def find_program(candidates: list[str], install_hint: str) -> str:
+    for candidate in candidates:
+        path = shutil.which(candidate)
+        if path:
+            return path
+    raise CheckFailed(f"none of {candidates} found; {install_hint}")
+
+
+def stop(process: subprocess.Popen) -> None:
+    if process.poll() is None:
+        process.terminate()
+        try:
+            process.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait()
+
+
+def browser_checks(site: Path, timeout: float) -> list[str]:
+    chapters = {lang: sorted(p.stem for p in (REPO_ROOT / "book" / lang).glob("*.md")) for lang in LANGUAGES}
+    if chapters["en"] != chapters["zh"]:
+        return [f"book/en and book/zh hold different chapters: {chapters}"]
+    names = chapters["en"]
+    chromium = find_program(["chromium", "chromium-browser"], "install it with `apt-get install chromium`")
+    chromedriver = find_program(["chromedriver"], "install it with `apt-get install chromium-driver`")
+
+    problems = []
+    http_port, driver_port = free_port(), free_port()
+    base_url = f"http://127.0.0.1:{http_port}"
+    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+    server = subprocess.Popen(
+        [sys.executable, "-m", "http.server", str(http_port), "--bind", "127.0.0.1", "--directory", str(site)], **quiet
+    )
+    chromedriver_process = subprocess.Popen([chromedriver, f"--port={driver_port}"], **quiet)
+    driver = WebDriver(f"http://127.0.0.1:{driver_port}")
+    try:
+        with tempfile.TemporaryDirectory(prefix="browser-check-") as profile:
+            wait_for_http(f"{base_url}/index.html", 30, "the local web server")
+            wait_for_http(f"http://127.0.0.1:{driver_port}/status", 30, "chromedriver")
+            driver.start(chromium, profile)
+            states = {}
+            for language in LANGUAGES:
+                for name in names:
+                    try:
+                        states[language, name] = check_page(driver, base_url, language, name, timeout)
+                        check_twin_link(driver, base_url, language, name, timeout)
+                        state = states[language, name]
+                        print(f"ok   book/{language}/{name}.html: math {state['math']}, plots {state['images']}, "
+                              f"copy buttons {state['copyButtons']}, language link works")
+                    except CheckFailed as failure:
+                        problems.append(str(failure))
+                        print(f"FAIL {failure}")
+            for name in names:
+                if ("en", name) in states and ("zh", name) in states:
+                    en_images, zh_images = states["en", name]["images"], states["zh", name]["images"]
+                    if en_images != zh_images:
+                        problems.append(f"{name}: {en_images} plots in English but {zh_images} in Chinese")
+            for language in LANGUAGES:
+                page_states = [s for (lang, _), s in states.items() if lang == language]
+                if not any(s["math"] > 0 for s in page_states):
+                    problems.append(f"no {language} page showed rendered math")
+                if not any(s["images"] > 0 for s in page_states):
+                    problems.append(f"no {language} page showed a plot image")
+    except CheckFailed as failure:
+        problems.append(str(failure))
+    finally:
+        driver.quit()
+        stop(chromedriver_process)
+        stop(server)
+    return problems
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description="Check the built book in headless Chromium.")
+    parser.add_argument("--site", type=Path, default=SITE, help="the built HTML (default: _build/html)")
+    parser.add_argument("--timeout", type=float, default=60, help="seconds to wait for each page")
+    args = parser.parse_args(argv)
+
+    started = time.monotonic()
+    problems = crawl_links(args.site)
+    print(f"link crawl: {len(site_pages(args.site))} pages, {len(problems)} problem(s)")
+    for problem in problems:
+        print(f"FAIL {problem}")
+    if not problems:  # a broken build would only produce noise in the browser
+        problems += browser_checks(args.site, args.timeout)
+
+    elapsed = time.monotonic() - started
+    if problems:
+        print(f"\nbrowser check FAILED ({len(problems)} problem(s), {elapsed:.0f} s):", file=sys.stderr)
+        for problem in problems:
+            print(f"  - {problem}", file=sys.stderr)
+        return 1
+    print(f"\nbrowser check passed in {elapsed:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# Build the course website: fetch MathJax, execute every chapter, render HTML into _build/html/.
+#
+# Fails on any Sphinx warning (-W), any unresolved reference (-n) and any error in a code cell
+# (execute.raise_on_error in _config.yml). Locally, chapters whose code did not change come from the
+# execution cache; with CI=true, book/_ext/ci_execution.py runs every notebook from scratch.
+#
+# Usage: scripts/book/build.sh   (with the virtual environment active, or via `make book`)
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+
+scripts/book/fetch_mathjax.sh
+
+# pygame (which Gymnasium uses to draw CartPole) asks SDL for a runtime folder; headless machines often
+# have none, and SDL's complaint would end up in the page as cell output.
+if [[ -z "${XDG_RUNTIME_DIR:-}" || ! -d "${XDG_RUNTIME_DIR}" ]]; then
+    export XDG_RUNTIME_DIR="$PWD/_build/xdg-runtime"
+    mkdir -p "$XDG_RUNTIME_DIR"
+    chmod 700 "$XDG_RUNTIME_DIR"
+fi
+
+jupyter-book build . -W -n --keep-going
+echo
+echo "The book is in _build/html/; open _build/html/index.html (it forwards to book/index.html)."

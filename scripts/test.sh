@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# Everything CI checks, in order (run through `make test`, which sets up the environment first):
+#   1. the package's tests, the bilingual/pairing checks and the autograder tests (pytest, 2 workers)
+#   2. every notebook under notebooks/ executed top to bottom (nbval)
+#   3. the book build (every cell executed; any warning or cell error fails)
+#   4. a headless-browser check of the built site
+set -euo pipefail
+cd "$(dirname "$0")/.."
+export MUJOCO_GL="${MUJOCO_GL:-egl}"
+workers="${PYTEST_WORKERS:-2}"
+
+step() { printf '\n==== %s\n' "$*"; }
+
+step "unit, learning and bilingual tests"
+python -m pytest tests -n "$workers" -p no:cacheprovider
+
+step "notebooks (nbval)"
+# loadscope keeps all cells of one notebook on the same worker, in order.
+python -m pytest --nbval-lax notebooks -n "$workers" --dist loadscope -p no:cacheprovider
+
+step "book build"
+scripts/book/build.sh
+
+step "browser check of the built site"
+python scripts/book/browser_check.py
