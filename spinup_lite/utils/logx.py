@@ -262,9 +262,10 @@ class Logger:
     def save_config(self, config):
         """Write ``config.json``: every argument of the training call, as JSON as far as possible.
 
-        Typical use, first thing in a training function: ``logger.save_config(locals())``.
+        Typical use, first thing in a training function: ``logger.save_config(locals())``. A logger found
+        among the values (``locals()`` holds the training function's own) is left out: it is not a setting.
         """
-        config = convert_json(config)
+        config = convert_json({k: v for k, v in config.items() if not isinstance(v, Logger)})
         if self.exp_name is not None:
             config["exp_name"] = self.exp_name
         if parallel.proc_id() == 0:

@@ -1,0 +1,410 @@
+"""Tests of the command line ``python -m spinup_lite.run``: parsing, checks, launching, resuming, errors.
+
+No training happens here. The algorithms are replaced by fake training functions with the same kind of
+signature; a fake writes how it was called to ``output_dir/call.json``, and the tests read that file.
+"""
+import json
+import os
+import os.path as osp
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+import spinup_lite
+from spinup_lite import run
+from spinup_lite.utils.errors import UserError
+
+TESTS_DIR = osp.dirname(osp.abspath(__file__))
+REPO_ROOT = osp.dirname(TESTS_DIR)
+
+
+def _fake_algorithm(name, fail=None):
+    """A stand-in for ``spinup_lite.<name>``: same kind of keyword arguments, no training.
+
+    ``fail='bug'`` makes it raise a RuntimeError (a bug: the user should see the traceback),
+    ``fail='user'`` a UserError (a problem the user can fix: one line).
+    """
+    def algorithm(env_fn, actor_critic=object, ac_kwargs=dict(), seed=0, steps_per_epoch=4000, epochs=50,
+                  gamma=0.99, clip_ratio=0.2, train_pi_iters=80, train_v_iters=80, algo="ppo", render=False,
+                  logger_kwargs=dict(), save_freq=10):
+        """Fake training function: records its arguments in output_dir/call.json."""
+        from spinup_lite.utils.errors import UserError as ChildUserError
+        from spinup_lite.utils.logx import convert_json
+
+        if fail == "bug":
+            raise RuntimeError("boom from the fake algorithm")
+        if fail == "user":
+            raise ChildUserError("the fake algorithm refuses this\nenvironment")
+        env = env_fn()
+        record = dict(algorithm=name, env_id=env.spec.id, ac_kwargs=convert_json(ac_kwargs), seed=seed,
+                      epochs=epochs, gamma=gamma, clip_ratio=clip_ratio, algo=algo, render=render,
+                      logger_kwargs=logger_kwargs, rank=os.environ.get("RANK"))
+        os.makedirs(logger_kwargs["output_dir"], exist_ok=True)
+        with open(osp.join(logger_kwargs["output_dir"], "call.json"), "w") as f:
+            json.dump(record, f)
+
+    algorithm.__name__ = algorithm.__qualname__ = name
+    return algorithm
+
+
+@pytest.fixture
+def fakes(monkeypatch):
+    """Replace every algorithm of spinup_lite by a fake; returns a function to swap in a failing one."""
+    # setitem on the module's namespace: setattr would first read the attribute, which imports the real one.
+    for name in spinup_lite.ALGOS:
+        monkeypatch.setitem(vars(spinup_lite), name, _fake_algorithm(name))
+
+    def use(name, fail):
+        monkeypatch.setitem(vars(spinup_lite), name, _fake_algorithm(name, fail))
+    return use
+
+
+def read_call(run_dir):
+    with open(osp.join(run_dir, "call.json")) as f:
+        return json.load(f)
+
+
+# A command line with the fakes in place of the algorithms, run in a fresh interpreter.
+_CLI_WITH_FAKES = textwrap.dedent("""
+    import sys
+    sys.path.insert(0, %r)
+    import spinup_lite
+    import test_run
+    for name in spinup_lite.ALGOS:
+        setattr(spinup_lite, name, test_run._fake_algorithm(name))
+    from spinup_lite.run import main
+    sys.exit(main(sys.argv[1:]))
+""" % TESTS_DIR)
+
+
+def run_cli(args, fake_algorithms=True, cwd=None):
+    """Run the command line in a subprocess; returns (exit code, stdout, stderr)."""
+    prefix = ["-c", _CLI_WITH_FAKES] if fake_algorithms else ["-m", "spinup_lite.run"]
+    env = dict(os.environ, SPINUP_LITE_WAIT="0", PYTHONPATH=REPO_ROOT)
+    done = subprocess.run([sys.executable] + prefix + list(args), capture_output=True, text=True, env=env,
+                          cwd=cwd or REPO_ROOT, timeout=120)
+    return done.returncode, done.stdout, done.stderr
+
+
+# ----------------------------------------------------------------------------------------------------------
+# parse_flags
+# ----------------------------------------------------------------------------------------------------------
+
+def test_parse_flags_reads_every_kind_of_flag_in_order():
+    flags = run.parse_flags(["--env", "CartPole-v1", "--hid[h]", "[32,32]", "[64,32]", "--act", "nn.ReLU",
+                             "--ac_kwargs:foo", "1", "--cpu=2", "--dt", "--seed", "0", "10", "20"])
+    assert list(flags) == ["env_name", "ac_kwargs:hidden_sizes", "ac_kwargs:activation", "ac_kwargs:foo",
+                           "num_cpu", "datestamp", "seed"]
+    assert flags["ac_kwargs:hidden_sizes"].shorthand == "h"
+    assert flags["ac_kwargs:hidden_sizes"].values == ["[32,32]", "[64,32]"]
+    assert flags["ac_kwargs:activation"].shorthand is None
+    assert flags["num_cpu"].values == ["2"]
+    assert flags["datestamp"].values == []
+    assert flags["seed"].values == ["0", "10", "20"]
+    assert flags["env_name"].text == "--env"
+
+
+def test_parse_flags_keeps_negative_numbers_as_values():
+    assert run.parse_flags(["--gamma", "-0.5"])["gamma"].values == ["-0.5"]
+
+
+@pytest.mark.parametrize("tokens, words", [
+    (["0.1", "--gamma", "0.9"], "not after a flag"),
+    (["--env", "A-v0", "--env_name", "B-v0"], "given twice"),
+    (["--hid[h", "[32]"], "not a valid flag"),
+    (["---x", "1"], "not a valid flag"),
+])
+def test_parse_flags_errors(tokens, words):
+    with pytest.raises(UserError, match=words):
+        run.parse_flags(tokens)
+
+
+# ----------------------------------------------------------------------------------------------------------
+# build_grid: checks against the algorithm's signature
+# ----------------------------------------------------------------------------------------------------------
+
+def test_build_grid_turns_flags_into_a_grid(fakes):
+    grid, fn, run_kwargs = run.build_grid("ppo", [
+        "--env", "CartPole-v1", "--clip_ratio", "0.1", "0.2", "--hid[h]", "[32,32]", "[64,32]",
+        "--act", "torch.nn.Tanh", "--seed", "0", "10", "--cpu", "auto", "--data_dir", "some/dir", "--dt"])
+    import torch
+
+    assert fn is spinup_lite.ppo
+    assert grid.name == "cmd_ppo"
+    assert grid.keys == ["env_name", "clip_ratio", "ac_kwargs:hidden_sizes", "ac_kwargs:activation", "seed"]
+    assert grid.vals[2] == [[32, 32], [64, 32]]
+    assert grid.vals[3] == [torch.nn.Tanh]
+    assert grid.shorthands[2] == "h" and grid.shorthands[3] == "ac-act"
+    assert run_kwargs == dict(num_cpu="auto", data_dir="some/dir", datestamp=True)
+    names = sorted({grid.variant_name(v) for v in grid.variants()})
+    assert names == ["cmd_ppo_cli0-1_h32-32", "cmd_ppo_cli0-1_h64-32", "cmd_ppo_cli0-2_h32-32",
+                     "cmd_ppo_cli0-2_h64-32"]
+
+
+def test_seed_example_ddpg_suffixes(fakes):
+    """The seed's example: --hid[h] [300] [128,128] --act tanh relu gives exactly these four suffixes."""
+    grid, _, _ = run.build_grid("ddpg", ["--env", "Pendulum-v1", "--exp_name", "x", "--hid[h]", "[300]",
+                                         "[128,128]", "--act", "torch.nn.Tanh", "torch.nn.ReLU"])
+    suffixes = sorted(grid.variant_name(v)[len("x"):] for v in grid.variants())
+    assert suffixes == ["_h128-128_ac-actrelu", "_h128-128_ac-acttanh", "_h300_ac-actrelu", "_h300_ac-acttanh"]
+
+
+def test_whole_floats_count_as_ints(fakes):
+    grid, _, _ = run.build_grid("ppo", ["--env", "CartPole-v1", "--steps_per_epoch", "4e3", "--gamma", "1"])
+    (variant,) = grid.variants()
+    assert variant["steps_per_epoch"] == 4000 and isinstance(variant["steps_per_epoch"], int)
+    assert variant["gamma"] == 1  # an int is a fine value for a float argument
+
+
+def test_build_grid_accepts_dict_values_and_sub_keys(fakes):
+    grid, _, _ = run.build_grid("ppo", ["--env", "CartPole-v1", "--ac_kwargs", "dict(hidden_sizes=[8])",
+                                        "--ac_kwargs:activation", "nn.ELU", "--hid", "16"])
+    import torch
+
+    (variant,) = grid.variants()
+    # --hid (a sub-key) wins over the same entry of the whole dict; a bare int is one layer.
+    assert variant["ac_kwargs"] == dict(hidden_sizes=[16], activation=torch.nn.ELU)
+
+
+@pytest.mark.parametrize("tokens, words", [
+    (["--env", "CartPole-v1", "--clip", "0.1"], ["--clip", "--clip_ratio", "--help"]),
+    (["--env", "CartPole-v1", "--epochs", "ten"], ["--epochs", "whole number", "'ten'"]),
+    (["--env", "CartPole-v1", "--epochs", "2.5"], ["--epochs", "whole number"]),
+    (["--env", "CartPole-v1", "--gamma", "high"], ["--gamma", "a number"]),
+    (["--env", "CartPole-v1", "--render", "1"], ["--render", "True or False"]),
+    (["--env", "CartPole-v1", "--algo", "3"], ["--algo", "a string"]),
+    (["--env", "CartPole-v1", "--ac_kwargs", "[1]"], ["--ac_kwargs", "dict"]),
+    (["--env", "CartPole-v1", "--actor_critic", "MyNet"], ["--actor_critic", "script"]),
+    (["--env", "CartPole-v1", "--epochs"], ["--epochs", "no value"]),
+    (["--env", "CartPole-v1", "--hid", "[32,", "32]"], ["--hid", "[64,64]"]),
+    (["--env", "CartPole-v1", "--act", "relu"], ["--act", "torch.nn.ReLU"]),
+    (["--env", "CartPole-v1", "--act", "tf.nn.relu"], ["TensorFlow", "torch.nn.ReLU"]),
+    (["--env", "CartPole-v1", "--gamma:x", "1"], ["--gamma:x", "not a dict"]),
+    (["--env", "CartPole-v1", "--env_fn", "x"], ["--env_fn", "--env ENV_ID"]),
+    (["--env", "CartPole-v1", "--logger_kwargs:output_dir", "x"], ["--data_dir"]),
+    (["--env", "CartPole-v1", "--exp_name", "a", "b"], ["--exp_name", "exactly one"]),
+    (["--env", "CartPole-v1", "--cpu", "0"], ["--cpu", "1 or more"]),
+    (["--env", "CartPol-v1"], ["CartPol-v1", "CartPole-v1", "MuJoCo", "Box2D"]),
+    (["--env", "LunarLander-v2"], ["LunarLander-v2", "LunarLander-v3"]),
+    (["--epochs", "3"], ["--env"]),
+])
+def test_build_grid_errors_name_the_problem(fakes, tokens, words):
+    with pytest.raises(UserError) as caught:
+        run.build_grid("ppo", tokens)
+    for word in words:
+        assert word in str(caught.value)
+
+
+@pytest.mark.parametrize("algo", ["ddpg", "td3", "sac"])
+def test_single_process_algorithms_refuse_several_cpus(fakes, algo):
+    with pytest.raises(UserError) as caught:
+        run.build_grid(algo, ["--env", "Pendulum-v1", "--cpu", "4"])
+    message = str(caught.value)
+    assert algo in message and "vpg, trpo, ppo" in message
+    run.build_grid(algo, ["--env", "Pendulum-v1", "--cpu", "1"])  # one process is fine
+
+
+def test_unknown_algorithm_suggests_the_closest():
+    with pytest.raises(UserError) as caught:
+        run.load_algorithm("ppp")
+    message = str(caught.value)
+    assert "did you mean ppo?" in message
+    for name in spinup_lite.ALGOS:
+        assert name in message
+
+
+# ----------------------------------------------------------------------------------------------------------
+# main: help, subcommands, launching, resuming, failures
+# ----------------------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("argv", [[], ["--help"], ["-h"]])
+def test_usage_lists_algorithms_and_subcommands(argv, capsys):
+    assert run.main(argv) == 0
+    out = capsys.readouterr().out
+    for word in list(spinup_lite.ALGOS) + ["test_policy", "plot", "--resume", "--hid", "--act"]:
+        assert word in out
+
+
+def test_algorithm_help_prints_its_docstring(fakes, capsys):
+    assert run.main(["ppo", "--help"]) == 0
+    out = capsys.readouterr().out
+    assert "Fake training function: records its arguments" in out
+    assert "clip_ratio=0.2" in out  # the signature
+
+
+def test_subcommands_are_dispatched_with_their_arguments(tmp_path, monkeypatch):
+    module = tmp_path / "fake_plot_command.py"
+    module.write_text("received = []\ndef main(argv):\n    received.append(list(argv))\n    return 3\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setitem(run.SUBCOMMANDS, "plot", "fake_plot_command")
+    assert run.main(["plot", "data/a", "--smooth", "5"]) == 3
+    import fake_plot_command
+
+    assert fake_plot_command.received == [["data/a", "--smooth", "5"]]
+
+
+def test_missing_subcommand_module_is_a_clear_error(monkeypatch, capsys):
+    monkeypatch.setitem(run.SUBCOMMANDS, "plot", "spinup_lite.utils.no_such_module")
+    assert run.main(["plot", "x"]) == 2
+    assert "plot command is not part of this installation" in capsys.readouterr().err
+
+
+def test_a_grid_runs_every_variant_in_its_folder(fakes, tmp_path):
+    data = str(tmp_path / "data")
+    code = run.main(["ppo", "--env", "CartPole-v1", "--exp_name", "e2e", "--seed", "0", "10", "--epochs", "3",
+                     "--act", "nn.ReLU", "--hid[h]", "[8]", "--gamma", "0.9", "--data_dir", data])
+    assert code == 0
+    for seed in (0, 10):
+        run_dir = osp.join(data, "e2e", "e2e_s%d" % seed)
+        call = read_call(run_dir)
+        assert call["env_id"] == "CartPole-v1"
+        assert call["seed"] == seed and call["epochs"] == 3 and call["gamma"] == 0.9
+        assert call["ac_kwargs"] == dict(hidden_sizes=[8], activation="torch.nn.modules.activation.ReLU")
+        assert call["logger_kwargs"] == dict(output_dir=run_dir, exp_name="e2e")
+        with open(osp.join(run_dir, "launch.json")) as f:
+            launch = json.load(f)
+        assert launch["algo"] == "ppo" and launch["env_name"] == "CartPole-v1"
+        assert launch["seed"] == seed and launch["num_cpu"] == 1 and launch["exp_name"] == "e2e"
+        assert launch["kwargs"] == dict(epochs=3, gamma=0.9,
+                                        ac_kwargs=dict(hidden_sizes=[8], activation={"__callable__": "torch.nn.ReLU"}))
+        assert launch["not_saved"] == {}
+
+
+def test_resume_rebuilds_the_same_call(fakes, tmp_path):
+    data = str(tmp_path / "data")
+    assert run.main(["trpo", "--env", "CartPole-v1", "--exp_name", "long", "--epochs", "2", "--act", "nn.Tanh",
+                     "--algo", "npg", "--data_dir", data]) == 0
+    run_dir = osp.join(data, "long", "long_s0")
+    os.makedirs(osp.join(run_dir, "pyt_save"))
+    open(osp.join(run_dir, "pyt_save", "checkpoint.pt"), "w").close()  # the fake has no real checkpoint
+
+    assert run.main(["--resume", run_dir, "--epochs", "7"]) == 0
+    call = read_call(run_dir)
+    assert call["algorithm"] == "trpo" and call["env_id"] == "CartPole-v1" and call["algo"] == "npg"
+    assert call["epochs"] == 7
+    assert call["ac_kwargs"]["activation"] == "torch.nn.modules.activation.Tanh"
+    assert call["logger_kwargs"] == dict(output_dir=run_dir, exp_name="long", resume=True)
+    with open(osp.join(run_dir, "launch.json")) as f:
+        assert json.load(f)["kwargs"]["epochs"] == 7  # a second resume starts from the new total
+
+    assert run.main(["trpo", "--resume", run_dir]) == 0  # naming the algorithm is allowed too
+    assert read_call(run_dir)["epochs"] == 7
+
+
+def test_resume_errors(fakes, tmp_path, capsys):
+    data = str(tmp_path / "data")
+    assert run.main(["ppo", "--env", "CartPole-v1", "--exp_name", "r", "--data_dir", data]) == 0
+    run_dir = osp.join(data, "r", "r_s0")
+    capsys.readouterr()
+
+    def error_of(argv):
+        assert run.main(argv) == 2
+        return capsys.readouterr().err
+
+    assert "no launch.json" in error_of(["--resume", str(tmp_path)])
+    assert "no such folder" in error_of(["--resume", str(tmp_path / "nowhere")])
+    assert "checkpoint.pt" in error_of(["--resume", run_dir])
+    os.makedirs(osp.join(run_dir, "pyt_save"))
+    open(osp.join(run_dir, "pyt_save", "checkpoint.pt"), "w").close()
+    assert "only --epochs" in error_of(["--resume", run_dir, "--gamma", "0.5"])
+    assert "whole number" in error_of(["--resume", run_dir, "--epochs", "many"])
+    assert "trained with ppo, not sac" in error_of(["sac", "--resume", run_dir])
+
+
+def test_a_failing_run_stops_the_grid_with_a_clear_message(fakes, tmp_path, capfd):
+    fakes("ppo", "bug")
+    data = str(tmp_path / "data")
+    code = run.main(["ppo", "--env", "CartPole-v1", "--exp_name", "bad", "--seed", "0", "1", "--data_dir", data])
+    err = capfd.readouterr().err
+    assert code == 1
+    assert "Traceback" in err and "RuntimeError: boom from the fake algorithm" in err  # the child's own
+    assert "spinup_lite: error: experiment bad failed" in err
+    assert "1 run(s) after it in the grid were not started" in err
+    assert not osp.exists(osp.join(data, "bad", "bad_s1"))
+    # The traceback is the child's: the parent adds no traceback of its own.
+    assert err.count("Traceback") == 1
+
+
+def test_a_user_error_inside_the_run_is_one_line_and_exit_2(fakes, tmp_path, capfd):
+    fakes("ppo", "user")
+    code = run.main(["ppo", "--env", "CartPole-v1", "--data_dir", str(tmp_path)])
+    err = capfd.readouterr().err
+    assert code == 2
+    assert "spinup_lite: error: the fake algorithm refuses this environment\n" in err
+    assert "Traceback" not in err
+
+
+# ----------------------------------------------------------------------------------------------------------
+# The real command line in a subprocess: each error is one line on stderr, exit code 2, no traceback
+# ----------------------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("args, words, fake_algorithms", [
+    (["ppp", "--env", "CartPole-v1"], ["unknown algorithm 'ppp'", "did you mean ppo?", "vpg", "sac"], False),
+    (["ppo", "--env", "CartPole-v1", "--clip", "0.1"], ["--clip", "did you mean --clip_ratio?", "--help"], True),
+    (["ppo", "--env", "CartPol-v1"], ["unknown environment 'CartPol-v1'", "CartPole-v1", "MuJoCo"], True),
+    (["ppo", "--env", "CartPole-v1", "--epochs", "ten"], ["--epochs expects a whole number", "'ten'"], True),
+    (["ddpg", "--env", "Pendulum-v1", "--cpu", "4"], ["ddpg runs in a single process", "vpg, trpo, ppo"], True),
+    (["ppo", "--env", "CartPole-v1", "--epochs"], ["--epochs was given no value"], True),
+    (["ppo", "--epochs", "3"], ["--env ENV_ID"], True),
+])
+def test_cli_errors_are_one_line(args, words, fake_algorithms):
+    code, out, err = run_cli(args, fake_algorithms)
+    assert code == 2, (out, err)
+    assert "Traceback" not in err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("spinup_lite: error: ")
+    for word in words:
+        assert word in lines[0]
+
+
+def test_cli_refuses_code_in_values_without_running_it(tmp_path):
+    marker = tmp_path / "was_run"
+    code, out, err = run_cli(["ppo", "--env", "CartPole-v1", "--act",
+                              "__import__('os').system('touch %s')" % marker])
+    assert code == 2
+    assert "looks like code" in err and len(err.strip().splitlines()) == 1
+    assert not marker.exists()
+
+
+def test_real_algorithm_signatures_are_understood():
+    """With the real algorithms (when they are installed), the launcher reads their signatures."""
+    available = []
+    for name in spinup_lite.ALGOS:
+        try:
+            run.load_algorithm(name)
+        except UserError:
+            continue
+        available.append(name)
+    if not available:
+        pytest.skip("no algorithm of spinup_lite is importable yet")
+    for name in available:
+        grid, fn, _ = run.build_grid(name, ["--env", "CartPole-v1" if name in run.PARALLEL_ALGORITHMS
+                                            else "Pendulum-v1", "--epochs", "1", "--seed", "0", "1",
+                                            "--hid", "[8]", "--act", "nn.ReLU"])
+        assert fn is getattr(spinup_lite, name)
+        assert len(grid.variants()) == 2
+        with pytest.raises(UserError, match="--epochs"):
+            run.build_grid(name, ["--env", "CartPole-v1", "--epochs", "ten"])
+
+
+def test_real_ppo_run_and_resume_through_the_command_line(tmp_path):
+    """One tiny real run (1 epoch of 200 steps), then --resume extends it to 2 epochs in the same folder."""
+    try:
+        run.load_algorithm("ppo")
+    except UserError:
+        pytest.skip("spinup_lite.ppo is not importable yet")
+    data = str(tmp_path / "data")
+    assert run.main(["ppo", "--env", "CartPole-v1", "--exp_name", "tiny", "--epochs", "1", "--steps_per_epoch",
+                     "200", "--hid", "[8]", "--act", "nn.ReLU", "--train_pi_iters", "2", "--train_v_iters", "2",
+                     "--data_dir", data]) == 0
+    run_dir = osp.join(data, "tiny", "tiny_s0")
+    for name in ("config.json", "progress.txt", "launch.json", "pyt_save/checkpoint.pt", "pyt_save/model.pt"):
+        assert osp.isfile(osp.join(run_dir, name)), name
+    assert run.main(["--resume", run_dir, "--epochs", "2"]) == 0
+    with open(osp.join(run_dir, "progress.txt")) as f:
+        rows = [line.split("\t") for line in f.read().splitlines()]
+    epoch_column = rows[0].index("Epoch")
+    assert [int(float(row[epoch_column])) for row in rows[1:]] == [0, 1]
