@@ -1,0 +1,435 @@
+"""Tests of what VPG, TRPO and PPO share: buffer, networks, rollout loop, logging, saving, resuming, parallel.
+
+The runs here are tiny (a few hundred CartPole steps): they check behaviour, not learning. Learning tests
+are in test_vpg.py, test_trpo.py and test_ppo.py.
+"""
+import csv
+import os
+import subprocess
+import sys
+import textwrap
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+from gymnasium import spaces
+
+import spinup_lite
+from spinup_lite.algos import on_policy
+from spinup_lite.algos.vpg import core
+from spinup_lite.utils.errors import UserError
+from spinup_lite.utils.logx import EpochLogger, load_actor_critic
+
+REPO_ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    """The machine is small and shared: keep torch to one thread, and restore the setting afterwards."""
+    previous = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(previous)
+
+
+def read_progress(run_dir):
+    with open(os.path.join(run_dir, "progress.txt")) as f:
+        return list(csv.DictReader(f, delimiter="\t"))
+
+
+def tiny_kwargs(algo):
+    """Small but complete runs: a few hundred steps per epoch, a few update iterations."""
+    kwargs = dict(steps_per_epoch=300, max_ep_len=200, train_v_iters=3)
+    if algo == "ppo":
+        kwargs["train_pi_iters"] = 3
+    if algo == "trpo":
+        kwargs["cg_iters"] = 3
+    return kwargs
+
+
+def cartpole():
+    return gym.make("CartPole-v1")
+
+
+# --------------------------------------------------------------------------------------------------------
+# discount_cumsum and GAEBuffer against hand computations
+# --------------------------------------------------------------------------------------------------------
+
+def test_discount_cumsum_by_hand():
+    np.testing.assert_allclose(on_policy.discount_cumsum(np.array([1.0, 2.0, 3.0]), 0.5),
+                               [1 + 0.5 * 2 + 0.25 * 3, 2 + 0.5 * 3, 3])
+    np.testing.assert_allclose(on_policy.discount_cumsum(np.array([1.0, 1.0]), 0.0), [1.0, 1.0])
+
+
+def fill_path(buf, rewards):
+    for t, r in enumerate(rewards):
+        buf.store(np.full(2, t, dtype=np.float32), np.zeros(1), r)
+
+
+def test_gae_terminated_path_by_hand():
+    gamma, lam = 0.9, 0.8
+    buf = on_policy.GAEBuffer((2,), (1,), 3, gamma, lam)
+    rewards, values = [1.0, 2.0, 3.0], np.array([0.5, 1.0, 1.5], dtype=np.float32)
+    fill_path(buf, rewards)
+    buf.finish_path(values, np.zeros(3), last_val=0.0)  # terminated: nothing after the last state
+
+    # By hand: deltas, then advantages and rewards-to-go as explicit sums.
+    d0 = 1 + gamma * 1.0 - 0.5
+    d1 = 2 + gamma * 1.5 - 1.0
+    d2 = 3 + gamma * 0.0 - 1.5
+    gl = gamma * lam
+    np.testing.assert_allclose(buf.adv_buf, [d0 + gl * d1 + gl ** 2 * d2, d1 + gl * d2, d2], rtol=1e-6)
+    np.testing.assert_allclose(buf.ret_buf, [1 + gamma * 2 + gamma ** 2 * 3, 2 + gamma * 3, 3], rtol=1e-6)
+
+
+def test_gae_truncated_path_bootstraps_from_last_value():
+    gamma, lam, last_val = 0.9, 0.8, 10.0
+    buf = on_policy.GAEBuffer((2,), (1,), 2, gamma, lam)
+    fill_path(buf, [1.0, 2.0])
+    buf.finish_path(np.array([0.5, 1.0]), np.zeros(2), last_val=last_val)
+
+    d0 = 1 + gamma * 1.0 - 0.5
+    d1 = 2 + gamma * last_val - 1.0
+    np.testing.assert_allclose(buf.adv_buf, [d0 + gamma * lam * d1, d1], rtol=1e-6)
+    np.testing.assert_allclose(buf.ret_buf, [1 + gamma * 2 + gamma ** 2 * last_val, 2 + gamma * last_val],
+                               rtol=1e-6)
+
+
+def test_paths_are_independent_and_get_normalizes():
+    buf = on_policy.GAEBuffer((2,), (1,), 5, gamma=0.99, lam=0.95)
+    fill_path(buf, [1.0, 1.0, 1.0])
+    buf.finish_path(np.zeros(3), np.full(3, -0.5), last_val=0.0)
+    fill_path(buf, [5.0, 5.0])
+    buf.finish_path(np.zeros(2), np.full(2, -0.7), last_val=0.0)
+    # The second path's returns do not leak into the first one's.
+    assert buf.ret_buf[2] == pytest.approx(1.0)
+    assert buf.ret_buf[4] == pytest.approx(5.0)
+
+    data = buf.get()
+    assert data["obs"].shape == (5, 2) and data["act"].shape == (5, 1)
+    for key in ("ret", "adv", "logp"):
+        assert data[key].shape == (5,) and data[key].dtype == torch.float32
+    assert data["adv"].mean().item() == pytest.approx(0.0, abs=1e-6)
+    assert data["adv"].std(unbiased=False).item() == pytest.approx(1.0, abs=1e-4)
+    np.testing.assert_allclose(data["logp"].numpy(), [-0.5, -0.5, -0.5, -0.7, -0.7], rtol=1e-6)
+    assert buf.ptr == 0  # emptied, ready for the next epoch
+
+
+def test_get_requires_full_buffer_and_closed_path():
+    buf = on_policy.GAEBuffer((2,), (1,), 2)
+    fill_path(buf, [1.0])
+    with pytest.raises(AssertionError):
+        buf.get()
+    fill_path(buf, [1.0])
+    with pytest.raises(AssertionError):
+        buf.get()  # full, but the path was never finished
+
+
+# --------------------------------------------------------------------------------------------------------
+# Networks
+# --------------------------------------------------------------------------------------------------------
+
+def test_mlp_matches_layer_by_layer_computation():
+    torch.manual_seed(0)
+    net = core.MLP([3, 5, 4, 2], torch.nn.Tanh)
+    x = torch.randn(7, 3)
+    expected = x
+    for i, layer in enumerate(net.layers):
+        expected = layer(expected)
+        if i < len(net.layers) - 1:
+            expected = torch.tanh(expected)
+    torch.testing.assert_close(net(x), expected)
+
+
+@pytest.mark.parametrize("action_space, act_shape", [
+    (spaces.Discrete(3), ()),
+    (spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32), (2,)),
+])
+def test_actor_shapes_and_deterministic_act(action_space, act_shape):
+    torch.manual_seed(0)
+    obs_space = spaces.Box(-np.inf, np.inf, shape=(4,), dtype=np.float32)
+    ac = core.MLPActorCritic(obs_space, action_space, hidden_sizes=(8,))
+    obs = torch.randn(6, 4)
+
+    actions = torch.as_tensor(ac.act(obs))
+    assert tuple(actions.shape) == (6,) + act_shape
+    pi, logp = ac.pi(obs, actions.float())
+    assert logp.shape == (6,)
+    assert pi.entropy().shape == (6,)
+    assert ac.v(obs).shape == (6,)
+    # log_prob agrees with the density written out by hand.
+    if isinstance(action_space, spaces.Discrete):
+        logits = ac.pi.logits_net(obs)
+        expected = torch.log_softmax(logits, -1).gather(1, actions.long().unsqueeze(1)).squeeze(1)
+    else:
+        mu, std = ac.pi.mu_net(obs), torch.exp(ac.pi.log_std)
+        expected = (-0.5 * ((actions - mu) / std) ** 2 - torch.log(std) - 0.5 * np.log(2 * np.pi)).sum(-1)
+    torch.testing.assert_close(logp, expected)
+
+    a, v, logp_a = ac.step(obs[0])
+    assert np.shape(a) == act_shape and np.shape(v) == () and np.shape(logp_a) == ()
+
+    # Deterministic: the mode, the same every time.
+    mode = ac.act(obs, deterministic=True)
+    np.testing.assert_array_equal(mode, ac.act(obs, deterministic=True))
+    if isinstance(action_space, spaces.Discrete):
+        np.testing.assert_array_equal(mode, ac.pi.logits_net(obs).argmax(-1).numpy())
+    else:
+        np.testing.assert_allclose(mode, ac.pi.mu_net(obs).detach().numpy())
+        assert ac.pi.log_std.detach().numpy() == pytest.approx([-0.5, -0.5])
+
+
+def test_gaussian_sampling_has_the_policy_std():
+    torch.manual_seed(0)
+    obs_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+    ac = core.MLPActorCritic(obs_space, spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32))
+    samples = ac.act(torch.zeros(20000, 1))
+    mean = ac.act(torch.zeros(1), deterministic=True)
+    assert samples.mean() == pytest.approx(float(mean[0]), abs=0.02)
+    assert samples.std() == pytest.approx(np.exp(-0.5), rel=0.03)
+
+
+@pytest.mark.parametrize("obs_space, action_space, word", [
+    (spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32), spaces.MultiBinary(4), "MultiBinary"),
+    (spaces.Dict({"x": spaces.Box(-1.0, 1.0, shape=(3,))}), spaces.Discrete(2), "Dict"),
+    (spaces.Box(0, 255, shape=(8, 8, 3), dtype=np.uint8), spaces.Discrete(2), "FlattenObservation"),
+    (spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32), spaces.Discrete(3, start=1), "numbers discrete"),
+])
+def test_unsupported_spaces_raise_user_error(obs_space, action_space, word):
+    with pytest.raises(UserError, match=word):
+        core.MLPActorCritic(obs_space, action_space)
+
+
+def test_unsupported_env_fails_before_training(tmp_path):
+    def env_fn():
+        return gym.make("Blackjack-v1")  # Tuple observation space
+    with pytest.raises(UserError, match="flat Box observation space"):
+        spinup_lite.ppo(env_fn, epochs=1, steps_per_epoch=100, logger_kwargs=dict(output_dir=str(tmp_path)))
+
+
+# --------------------------------------------------------------------------------------------------------
+# The rollout loop
+# --------------------------------------------------------------------------------------------------------
+
+class _CountingEnv(gym.Env):
+    """Observation = step count within the episode; reward 1 per step; terminates after ``term_at`` steps.
+
+    With a TimeLimit wrapper of ``limit`` steps (``limit < term_at``), episodes are truncated instead.
+    """
+
+    def __init__(self, term_at):
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(1,), dtype=np.float32)
+        self.action_space = spaces.Discrete(2)
+        self.term_at = term_at
+        self.t = 0
+
+    def reset(self, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t = 0
+        return np.array([0.0], dtype=np.float32), {}
+
+    def step(self, action):
+        self.t += 1
+        return np.array([self.t], dtype=np.float32), 1.0, self.t >= self.term_at, False, {}
+
+
+class _Five(torch.nn.Module):
+    def forward(self, obs):
+        return torch.full(obs.shape[:-1], 5.0)
+
+
+class _ConstantValue(core.MLPActorCritic):
+    """The default actor-critic, with its value function replaced by the constant 5."""
+
+    def __init__(self, observation_space, action_space):
+        super().__init__(observation_space, action_space, hidden_sizes=(4,))
+        self.v = _Five()
+
+
+def _collect(env, steps, max_ep_len, gamma=0.5):
+    env.reset(seed=0)
+    ac = _ConstantValue(env.observation_space, env.action_space)
+    buf = on_policy.GAEBuffer(env.observation_space.shape, env.action_space.shape, steps, gamma, lam=1.0)
+    logger = EpochLogger.__new__(EpochLogger)  # only store() is needed: no files
+    logger.epoch_dict = {}
+    on_policy.collect_epoch(env, ac, buf, logger, max_ep_len)
+    return buf, logger.epoch_dict
+
+
+def test_rollout_terminal_vs_truncated_bootstrap():
+    gamma = 0.5
+    # Terminated after 3 steps: the last reward-to-go is just the reward (no bootstrap).
+    buf, stored = _collect(_CountingEnv(term_at=3), steps=6, max_ep_len=100, gamma=gamma)
+    np.testing.assert_allclose(buf.ret_buf[:3], [1 + gamma + gamma ** 2, 1 + gamma, 1.0])
+    np.testing.assert_allclose(buf.obs_buf[:4, 0], [0, 1, 2, 0])  # reset after the terminal step
+    assert stored["EpRet"] == [3.0, 3.0] and stored["EpLen"] == [3, 3]
+
+    # Truncated by a TimeLimit after 2 steps: bootstrap with V = 5.
+    env = gym.wrappers.TimeLimit(_CountingEnv(term_at=100), max_episode_steps=2)
+    buf, stored = _collect(env, steps=4, max_ep_len=100, gamma=gamma)
+    np.testing.assert_allclose(buf.ret_buf[:2], [1 + gamma * 1 + gamma ** 2 * 5, 1 + gamma * 5])
+    assert stored["EpLen"] == [2, 2]
+
+    # Cut by max_ep_len: the same bootstrap.
+    buf, stored = _collect(_CountingEnv(term_at=100), steps=4, max_ep_len=2, gamma=gamma)
+    np.testing.assert_allclose(buf.ret_buf[:2], [1 + gamma * 1 + gamma ** 2 * 5, 1 + gamma * 5])
+
+
+def test_rollout_epoch_cut_is_bootstrapped_but_not_logged():
+    gamma = 0.5
+    buf, stored = _collect(_CountingEnv(term_at=4), steps=6, max_ep_len=100, gamma=gamma)
+    # One full episode (4 steps) is logged; the 2-step rest cut by the epoch end is not.
+    assert stored["EpRet"] == [4.0] and stored["EpLen"] == [4]
+    np.testing.assert_allclose(buf.ret_buf[4:], [1 + gamma * 1 + gamma ** 2 * 5, 1 + gamma * 5])
+    assert np.concatenate(stored["VVals"]).shape == (6,)
+
+
+def test_rollout_clips_only_what_the_env_sees():
+    seen = []
+
+    class Recorder(gym.Wrapper):
+        def step(self, action):
+            seen.append(np.array(action))
+            return super().step(action)
+
+    env = Recorder(gym.make("Pendulum-v1"))
+    env.reset(seed=0)
+    torch.manual_seed(0)
+    ac = core.MLPActorCritic(env.observation_space, env.action_space)
+    with torch.no_grad():
+        ac.pi.log_std.fill_(2.0)  # std ~ 7: many samples fall outside [-2, 2]
+    buf = on_policy.make_buffer(env, 200, 0.99, 0.97)
+    logger = EpochLogger.__new__(EpochLogger)
+    logger.epoch_dict = {}
+    on_policy.collect_epoch(env, ac, buf, logger, max_ep_len=1000)
+    seen = np.array(seen)
+    assert np.all(np.abs(seen) <= 2.0)
+    assert np.any(np.abs(buf.act_buf) > 2.0)  # the buffer keeps the raw samples
+    np.testing.assert_allclose(np.clip(buf.act_buf, -2, 2), seen, rtol=1e-6)
+
+
+# --------------------------------------------------------------------------------------------------------
+# Whole (tiny) runs: logged columns, saving, resume, crash, two processes
+# --------------------------------------------------------------------------------------------------------
+
+COMMON_COLUMNS = ["Epoch", "AverageEpRet", "StdEpRet", "MaxEpRet", "MinEpRet", "EpLen", "AverageVVals",
+                  "StdVVals", "MaxVVals", "MinVVals", "TotalEnvInteracts", "LossPi", "LossV", "DeltaLossPi",
+                  "DeltaLossV", "Entropy", "KL"]
+EXTRA_COLUMNS = dict(vpg=[], ppo=["ClipFrac", "StopIter"], trpo=["BacktrackIters"])
+
+
+@pytest.mark.parametrize("algo", ["vpg", "trpo", "ppo"])
+def test_columns_files_and_save_load_round_trip(algo, tmp_path):
+    run_dir = str(tmp_path / algo)
+    ac = getattr(spinup_lite, algo)(cartpole, epochs=2, logger_kwargs=dict(output_dir=run_dir),
+                                    **tiny_kwargs(algo))
+    with open(os.path.join(run_dir, "progress.txt")) as f:
+        header = f.readline().rstrip("\n").split("\t")
+    assert header == COMMON_COLUMNS + EXTRA_COLUMNS[algo] + ["Time"]
+    rows = read_progress(run_dir)
+    assert [int(r["Epoch"]) for r in rows] == [0, 1]
+    assert [int(float(r["TotalEnvInteracts"])) for r in rows] == [300, 600]
+    for name in ("config.json", "env.json", "pyt_save/model.pt", "pyt_save/model_info.json",
+                 "pyt_save/checkpoint.pt"):
+        assert os.path.exists(os.path.join(run_dir, name)), name
+
+    loaded = load_actor_critic(run_dir)
+    obs = torch.randn(50, 4)
+    np.testing.assert_array_equal(loaded.act(obs, deterministic=True), ac.act(obs, deterministic=True))
+    torch.testing.assert_close(loaded.v(obs), ac.v(obs))
+
+
+def _rows_without_time(run_dir):
+    return [{k: v for k, v in row.items() if k != "Time"} for row in read_progress(run_dir)]
+
+
+@pytest.mark.parametrize("algo", ["vpg", "trpo", "ppo"])
+def test_resume_gives_the_same_run(algo, tmp_path):
+    train = getattr(spinup_lite, algo)
+    straight, split = str(tmp_path / "straight"), str(tmp_path / "split")
+    train(cartpole, epochs=4, logger_kwargs=dict(output_dir=straight), **tiny_kwargs(algo))
+    train(cartpole, epochs=2, logger_kwargs=dict(output_dir=split), **tiny_kwargs(algo))
+    train(cartpole, epochs=4, logger_kwargs=dict(output_dir=split, resume=True), **tiny_kwargs(algo))
+
+    expected = _rows_without_time(straight)
+    assert len(expected) == 4
+    assert _rows_without_time(split) == expected
+    times = [float(r["Time"]) for r in read_progress(split)]
+    assert times == sorted(times)  # Time continues from the saved elapsed time instead of restarting
+
+
+class _CrashingCartPole(gym.Wrapper):
+    """CartPole that raises after ``crash_after`` steps (counted over its lifetime)."""
+
+    def __init__(self, crash_after):
+        super().__init__(gym.make("CartPole-v1"))
+        self.steps, self.crash_after = 0, crash_after
+
+    def step(self, action):
+        self.steps += 1
+        if self.steps > self.crash_after:
+            raise RuntimeError("simulated crash")
+        return super().step(action)
+
+
+def test_crash_mid_epoch_then_resume(tmp_path):
+    run_dir = str(tmp_path / "run")
+    kwargs = tiny_kwargs("ppo")
+    with pytest.raises(RuntimeError, match="simulated crash"):
+        spinup_lite.ppo(lambda: _CrashingCartPole(crash_after=2 * 300 + 150), epochs=4,
+                        logger_kwargs=dict(output_dir=run_dir), **kwargs)
+    assert [int(r["Epoch"]) for r in read_progress(run_dir)] == [0, 1]
+    ckpt = torch.load(os.path.join(run_dir, "pyt_save", "checkpoint.pt"), weights_only=True)
+    assert ckpt["epoch"] == 1
+    load_actor_critic(run_dir)  # the saved model loads
+
+    spinup_lite.ppo(cartpole, epochs=4, logger_kwargs=dict(output_dir=run_dir, resume=True), **kwargs)
+    assert [int(r["Epoch"]) for r in read_progress(run_dir)] == [0, 1, 2, 3]
+
+    # The crash lost nothing: the resumed run is the run that never crashed.
+    straight = str(tmp_path / "straight")
+    spinup_lite.ppo(cartpole, epochs=4, logger_kwargs=dict(output_dir=straight), **kwargs)
+    assert _rows_without_time(run_dir) == _rows_without_time(straight)
+
+
+TWO_PROCESS_SCRIPT = textwrap.dedent("""
+    import sys
+    import gymnasium as gym
+    import numpy as np
+    import torch
+    from spinup_lite.utils import parallel
+
+    parallel.fork(2)
+    import spinup_lite
+
+    algo, out = sys.argv[1], sys.argv[2]
+    extra = dict(train_pi_iters=5) if algo == "ppo" else dict(cg_iters=5)
+    ac = getattr(spinup_lite, algo)(lambda: gym.make("CartPole-v1"), steps_per_epoch=400, epochs=2,
+                                    train_v_iters=5, logger_kwargs=dict(output_dir=out), **extra)
+    params = torch.cat([p.detach().reshape(-1) for p in ac.parameters()]).numpy()
+    np.save("%s/params_rank%d.npy" % (out, parallel.proc_id()), params)
+""")
+
+
+@pytest.mark.parametrize("algo", ["ppo", "trpo"])
+def test_two_process_run(algo, tmp_path):
+    script = tmp_path / "two_procs.py"
+    script.write_text(TWO_PROCESS_SCRIPT)
+    run_dir = tmp_path / "run"
+    env = dict(os.environ, PYTHONPATH=REPO_ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    env.pop("WORLD_SIZE", None)
+    result = subprocess.run([sys.executable, str(script), algo, str(run_dir)], env=env, capture_output=True,
+                            text=True, timeout=240)
+    assert result.returncode == 0, result.stderr[-3000:]
+
+    rows = read_progress(str(run_dir))
+    assert [int(float(r["TotalEnvInteracts"])) for r in rows] == [400, 800]
+    rank0, rank1 = np.load(run_dir / "params_rank0.npy"), np.load(run_dir / "params_rank1.npy")
+    # Averaged gradients (PPO) and averaged gradient and Fisher-vector products (TRPO) keep the copies
+    # identical.
+    np.testing.assert_array_equal(rank0, rank1)
+    # ...and they did train: the parameters moved away from a fresh network with the same seed.
+    torch.manual_seed(0)
+    fresh = core.MLPActorCritic(gym.make("CartPole-v1").observation_space, gym.make("CartPole-v1").action_space)
+    assert not np.allclose(rank0, torch.cat([p.detach().reshape(-1) for p in fresh.parameters()]).numpy())
