@@ -1,0 +1,223 @@
+"""Throughput of spinup_lite's SAC and TD3 against stable-baselines3, with matched settings.
+
+    python bench/bench_off_policy.py                      # SAC and TD3, Hopper-v5, 3000 measured steps
+    python bench/bench_off_policy.py --algos sac --steps 5000 --threads 2 --repeats 2
+
+What is measured: environment steps per second *including the gradient updates*, on Hopper-v5 with (400, 300)
+networks, batch 100, a 1M replay buffer, ``update_every=50`` (50 updates every 50 steps; SB3:
+``train_freq=50, gradient_steps=50``) and ``--warmup`` random steps before learning starts
+(``start_steps`` / ``learning_starts``). Each run takes ``2 * steps`` steps (``steps >= warmup``) and the
+second half is timed, so the window has updates throughout and no set-up cost. spinup_lite is timed from its own progress rows (the Time column of epoch 2
+minus epoch 1, test episodes switched off; its per-epoch logging and checkpoint are inside the window);
+SB3 is timed with a callback at the same two steps.
+
+Each configuration runs in a fresh subprocess, one after the other, with the same ``torch.set_num_threads``.
+Then, in the same process, one gradient update is timed in isolation (the real ``update`` of the training
+run, on its real buffer), which gives the compute bound: steps/s can be at most ``1 / update_time`` with one
+update per step. Finally, peak memory: the resident set size of the spinup_lite run, and of a 1M buffer
+filled completely plus a checkpoint of it (which also times writing that checkpoint).
+
+Requires the benchmark-only packages in ``bench/requirements.txt`` (stable-baselines3). The package itself
+never imports them.
+"""
+import argparse
+import json
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ENV_ID = "Hopper-v5"
+HIDDEN = (400, 300)
+
+
+def peak_rss_mb():
+    """Peak resident set size of this process so far, in MB (Linux reports ru_maxrss in KiB)."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def time_isolated(fn, n):
+    """Seconds per call of ``fn`` (best of three rounds of ``n`` calls, after a few warm-up calls)."""
+    for _ in range(5):
+        fn()
+    best = float("inf")
+    for _ in range(3):
+        start = time.perf_counter()
+        for _ in range(n):
+            fn()
+        best = min(best, (time.perf_counter() - start) / n)
+    return best
+
+
+# ----------------------------------------------------------------------------------------------------------
+# One measurement per subprocess.
+# ----------------------------------------------------------------------------------------------------------
+
+def run_spinup_lite(algo, steps, warmup, update_every):
+    import gymnasium as gym
+
+    import spinup_lite
+    from spinup_lite.algos import off_policy
+
+    # Keep hold of the real update function and buffer of the run, to time one update in isolation after it.
+    captured = {}
+    real_train_loop = off_policy.train_loop
+
+    def capturing_train_loop(env, test_env, logger, replay_buffer, get_action, update, *args, **kwargs):
+        captured.update(update=update, buffer=replay_buffer, logger=logger)
+        return real_train_loop(env, test_env, logger, replay_buffer, get_action, update, *args, **kwargs)
+
+    off_policy.train_loop = capturing_train_loop
+    out_dir = tempfile.mkdtemp(prefix="bench_%s_" % algo)
+    getattr(spinup_lite, algo)(lambda: gym.make(ENV_ID), ac_kwargs=dict(hidden_sizes=HIDDEN), seed=0,
+                               steps_per_epoch=steps, epochs=2, start_steps=warmup, batch_size=100,
+                               replay_size=int(1e6), num_test_episodes=0, update_every=update_every,
+                               logger_kwargs=dict(output_dir=out_dir))
+    with open(os.path.join(out_dir, "progress.txt")) as f:
+        header, *rows = [line.rstrip("\n").split("\t") for line in f]
+    times = [float(row[header.index("Time")]) for row in rows]
+    window = times[1] - times[0]
+
+    update, buffer, logger = captured["update"], captured["buffer"], captured["logger"]
+    counter = iter(range(10 ** 9))
+    update_time = time_isolated(lambda: update(buffer.sample_batch(100), next(counter)), 200)
+    logger.epoch_dict.clear()
+    return dict(steps_per_s=steps / window, update_ms=update_time * 1e3, peak_rss_mb=peak_rss_mb())
+
+
+def run_sb3(algo, steps, warmup, update_every):
+    import gymnasium as gym
+    import numpy as np
+    from stable_baselines3 import SAC, TD3
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.noise import NormalActionNoise
+
+    class StepTimer(BaseCallback):
+        def __init__(self, marks):
+            super().__init__()
+            self.marks, self.times = marks, {}
+
+        def _on_step(self):
+            if self.num_timesteps in self.marks:
+                self.times[self.num_timesteps] = time.perf_counter()
+            return True
+
+    env = gym.make(ENV_ID)
+    common = dict(learning_rate=1e-3, buffer_size=int(1e6), learning_starts=warmup, batch_size=100, tau=0.005,
+                  gamma=0.99, train_freq=update_every, gradient_steps=update_every,
+                  policy_kwargs=dict(net_arch=list(HIDDEN)), device="cpu", seed=0, verbose=0)
+    if algo == "sac":
+        model = SAC("MlpPolicy", env, ent_coef=0.2, **common)
+    else:
+        act_dim = env.action_space.shape[0]
+        model = TD3("MlpPolicy", env, action_noise=NormalActionNoise(np.zeros(act_dim), 0.1 * np.ones(act_dim)),
+                    policy_delay=2, target_policy_noise=0.2, target_noise_clip=0.5, **common)
+    timer = StepTimer({steps, 2 * steps})
+    model.learn(total_timesteps=2 * steps, callback=timer)
+    window = timer.times[2 * steps] - timer.times[steps]
+    # One gradient step of SB3 in isolation, the same way.
+    update_time = time_isolated(lambda: model.train(gradient_steps=1, batch_size=100), 200)
+    return dict(steps_per_s=steps / window, update_ms=update_time * 1e3, peak_rss_mb=peak_rss_mb())
+
+
+def full_buffer_memory():
+    """Peak RSS with a completely filled 1M Hopper buffer and SAC's networks, and the checkpoint write time."""
+    import gymnasium as gym
+    import numpy as np
+    import torch
+
+    from spinup_lite.algos import off_policy
+    from spinup_lite.algos.sac import core
+    from spinup_lite.utils.logx import EpochLogger
+
+    env = gym.make(ENV_ID)
+    ac = core.MLPActorCritic(env.observation_space, env.action_space, hidden_sizes=HIDDEN)
+    rss_before = peak_rss_mb()
+    buf = off_policy.ReplayBuffer(11, 3, int(1e6))
+    rng = np.random.default_rng(0)
+    for name in ("obs_buf", "obs2_buf", "act_buf", "rew_buf", "done_buf"):   # touch every page
+        arr = getattr(buf, name)
+        arr[...] = rng.standard_normal(arr.shape, dtype=np.float32)
+    buf.size, buf.ptr = buf.max_size, 0
+    with tempfile.TemporaryDirectory() as out_dir:
+        logger = EpochLogger(output_dir=out_dir)
+        start = time.perf_counter()
+        logger.save_checkpoint(dict(epoch=1, ac=ac.state_dict(), replay_buffer=buf.state_dict()))
+        seconds = time.perf_counter() - start
+        size_mb = os.path.getsize(os.path.join(out_dir, "pyt_save", "checkpoint.pt")) / 1e6
+    return dict(peak_rss_mb=peak_rss_mb(), rss_before_buffer_mb=rss_before, checkpoint_s=seconds,
+                checkpoint_mb=size_mb)
+
+
+def child_main(args):
+    import torch
+    torch.set_num_threads(args.threads)
+    if args.child == "memory":
+        result = full_buffer_memory()
+    else:
+        lib, algo = args.child.split(":")
+        run = run_spinup_lite if lib == "spinup_lite" else run_sb3
+        result = run(algo, args.steps, args.warmup, args.update_every)
+    print("RESULT " + json.dumps(result))
+
+
+def run_child(args, what):
+    cmd = [sys.executable, os.path.abspath(__file__), "--child", what, "--steps", str(args.steps),
+           "--warmup", str(args.warmup), "--update-every", str(args.update_every), "--threads", str(args.threads)]
+    env = dict(os.environ, PYTHONPATH=os.path.dirname(HERE) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env)
+    lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT ")]
+    if proc.returncode != 0 or not lines:
+        sys.exit("%s failed:\n%s" % (what, proc.stderr[-3000:]))
+    return json.loads(lines[-1][len("RESULT "):])
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--algos", nargs="+", default=["sac", "td3"], choices=["sac", "td3"])
+    parser.add_argument("--steps", type=int, default=3000, help="timed environment steps (run length 2x)")
+    parser.add_argument("--warmup", type=int, default=1000, help="random steps before learning starts")
+    parser.add_argument("--update-every", type=int, default=50)
+    parser.add_argument("--threads", type=int, default=1, help="torch.set_num_threads for both libraries")
+    parser.add_argument("--repeats", type=int, default=1, help="alternate the two libraries this many times")
+    parser.add_argument("--child", help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.child:
+        return child_main(args)
+    if args.warmup > args.steps:
+        parser.error("--warmup must not exceed --steps (the timed window must have updates throughout)")
+
+    print("%s, networks %s, batch 100, buffer 1M, %d updates every %d steps, warm-up %d, %d timed steps, "
+          "%d torch thread(s)" % (ENV_ID, HIDDEN, args.update_every, args.update_every, args.warmup,
+                                  args.steps, args.threads))
+    summary = {}
+    for algo in args.algos:
+        results = {"spinup_lite": [], "sb3": []}
+        for _ in range(args.repeats):
+            for lib in ("spinup_lite", "sb3"):
+                results[lib].append(run_child(args, "%s:%s" % (lib, algo)))
+        best = {lib: max(rs, key=lambda r: r["steps_per_s"]) for lib, rs in results.items()}
+        ratio = best["spinup_lite"]["steps_per_s"] / best["sb3"]["steps_per_s"]
+        for lib in ("spinup_lite", "sb3"):
+            r = best[lib]
+            bound = 1e3 / r["update_ms"]
+            print("%-4s %-12s %7.1f steps/s (runs: %s) | one update %.2f ms -> bound %.1f steps/s, reached %3.0f%%"
+                  " | peak RSS %.0f MB" % (algo.upper(), lib, r["steps_per_s"],
+                                           ", ".join("%.1f" % x["steps_per_s"] for x in results[lib]),
+                                           r["update_ms"], bound, 100 * r["steps_per_s"] / bound,
+                                           r["peak_rss_mb"]))
+        print("%-4s ratio spinup_lite / sb3: %.2fx" % (algo.upper(), ratio))
+        summary[algo] = dict(best, ratio=ratio)
+    memory = run_child(args, "memory")
+    print("Full 1M Hopper buffer + SAC networks: peak RSS %.0f MB (%.0f MB before the buffer); checkpoint "
+          "%.0f MB written in %.2f s" % (memory["peak_rss_mb"], memory["rss_before_buffer_mb"],
+                                          memory["checkpoint_mb"], memory["checkpoint_s"]))
+    summary["full_buffer"] = memory
+    print("JSON " + json.dumps(summary))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,1 @@
+"""DDPG: ``ddpg.py`` holds the training function, ``core.py`` the networks."""

@@ -1,0 +1,322 @@
+"""What DDPG, TD3 and SAC share: the replay buffer and the interaction / update / test loop.
+
+The three algorithms differ only in their networks, their losses and how one gradient update works. Everything
+else is the same and lives here, so that ``ddpg.py``, ``td3.py`` and ``sac.py`` read like their pseudocode:
+
+* :class:`ReplayBuffer` stores transitions ``(s, a, r, s', d)`` in preallocated float32 arrays and samples
+  random minibatches from them.
+* :func:`make_envs` builds and seeds the training and test environments and checks the action space.
+* :func:`train_loop` runs the environment, decides *when* to update (:func:`updates_due`), tests the
+  deterministic policy after every epoch, logs, saves the model and writes resume checkpoints.
+
+Update schedule (the same for all three algorithms):
+
+* the first ``start_steps`` environment steps use uniformly random actions and trigger no updates (this
+  "warm-up" fills the buffer with diverse data before any learning);
+* ``update_every=None`` (default, the seed's convention): when an episode ends (terminated, truncated by a
+  time limit, or cut at ``max_ep_len``), run one gradient update for every environment step taken since the
+  last block of updates;
+* ``update_every=N``: every N environment steps, run N updates.
+
+Either way there is about one update per environment step after the warm-up; only the grouping differs.
+"""
+import time
+
+import numpy as np
+import torch
+from gymnasium import spaces
+
+from spinup_lite.utils import parallel
+from spinup_lite.utils.errors import UserError
+
+
+class ReplayBuffer:
+    """A first-in-first-out store of transitions for off-policy learning, preallocated as float32 arrays.
+
+    When the buffer is full, new transitions overwrite the oldest ones. The arrays are allocated once with
+    ``np.zeros``; the operating system only commits memory for the part that has been written, so a 1M-entry
+    buffer costs little until it fills: ``(2 * obs_dim + act_dim + 2) * 4`` bytes per transition
+    (108 MB for Hopper, obs_dim 11 and act_dim 3, at one million transitions).
+    """
+
+    def __init__(self, obs_dim, act_dim, size):
+        """
+        Args:
+            obs_dim (int): length of an observation vector.
+            act_dim (int): length of an action vector.
+            size (int): capacity, in transitions.
+        """
+        self.obs_buf = np.zeros((size, obs_dim), dtype=np.float32)
+        self.obs2_buf = np.zeros((size, obs_dim), dtype=np.float32)
+        self.act_buf = np.zeros((size, act_dim), dtype=np.float32)
+        self.rew_buf = np.zeros(size, dtype=np.float32)
+        self.done_buf = np.zeros(size, dtype=np.float32)
+        # Tensors that share memory with the arrays above: sampling indexes them directly, so a minibatch
+        # is gathered in one copy and no numpy -> torch conversion is needed per batch.
+        self._tensors = dict(obs=torch.from_numpy(self.obs_buf), obs2=torch.from_numpy(self.obs2_buf),
+                             act=torch.from_numpy(self.act_buf), rew=torch.from_numpy(self.rew_buf),
+                             done=torch.from_numpy(self.done_buf))
+        self.ptr = 0        # where the next transition goes
+        self.size = 0       # how many slots are filled
+        self.max_size = size
+
+    def store(self, obs, act, rew, next_obs, done):
+        """Add one transition.
+
+        Args:
+            obs (array [obs_dim]): observation s.
+            act (array [act_dim]): action a taken in s.
+            rew (float): reward r.
+            next_obs (array [obs_dim]): the observation s' that followed.
+            done (bool): True only if s' is *terminal* (Gymnasium's ``terminated``); a time-limit truncation
+                is not terminal, because the return would have continued had the episode not been cut.
+        """
+        self.obs_buf[self.ptr] = obs
+        self.obs2_buf[self.ptr] = next_obs
+        self.act_buf[self.ptr] = act
+        self.rew_buf[self.ptr] = rew
+        self.done_buf[self.ptr] = done
+        self.ptr = (self.ptr + 1) % self.max_size
+        self.size = min(self.size + 1, self.max_size)
+
+    def sample_batch(self, batch_size=32):
+        """A minibatch drawn uniformly with replacement from the filled part (uses numpy's global RNG).
+
+        Returns:
+            dict of float32 tensors: ``obs`` [B, obs_dim], ``obs2`` [B, obs_dim], ``act`` [B, act_dim],
+            ``rew`` [B], ``done`` [B] (1.0 where s' is terminal).
+        """
+        idxs = torch.from_numpy(np.random.randint(0, self.size, size=batch_size))
+        return {key: tensor[idxs] for key, tensor in self._tensors.items()}
+
+    def state_dict(self):
+        """The filled part of the buffer plus its write position, for checkpoints.
+
+        The arrays are *views* of the buffer's memory (no copy, so a checkpoint of a full 1M buffer needs no
+        extra 108 MB); save them before storing more transitions. ``torch.save`` of ``torch.from_numpy`` of
+        such a view writes only the viewed rows.
+        """
+        state = {key: arr[:self.size] for key, arr in self._arrays().items()}
+        state.update(ptr=self.ptr, size=self.size)
+        return state
+
+    def load_state_dict(self, state):
+        """Restore what :meth:`state_dict` returned (arrays or tensors); the capacity must be large enough."""
+        size = int(state["size"])
+        if size > self.max_size:
+            raise UserError("the checkpoint's replay buffer holds %d transitions but replay_size is %d; resume "
+                            "with replay_size of at least %d" % (size, self.max_size, size))
+        for key, arr in self._arrays().items():
+            arr[:size] = np.asarray(state[key])
+        self.ptr, self.size = int(state["ptr"]) % self.max_size, size
+
+    def _arrays(self):
+        return dict(obs=self.obs_buf, obs2=self.obs2_buf, act=self.act_buf, rew=self.rew_buf,
+                    done=self.done_buf)
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Set-up shared by the three algorithms.
+# ----------------------------------------------------------------------------------------------------------
+
+def require_single_process(algo_name):
+    """Join the process group if there is one (as every algorithm does), then refuse to run in parallel."""
+    parallel.setup_pytorch_for_parallel()
+    if parallel.num_procs() > 1:
+        raise UserError("%s runs in one process; use vpg, trpo or ppo for --cpu N" % algo_name)
+
+
+def check_action_space(action_space, algo_name):
+    """Raise :class:`UserError` unless ``action_space`` is a bounded, symmetric ``Box`` (low == -high).
+
+    The actors squash their output with tanh and multiply by ``high``, which covers ``[low, high]`` only
+    when the bounds are finite and symmetric.
+    """
+    if not isinstance(action_space, spaces.Box):
+        raise UserError("%s needs a continuous (Box) action space but the environment's is %s; use vpg, trpo "
+                        "or ppo for discrete actions" % (algo_name, type(action_space).__name__))
+    if not (np.all(np.isfinite(action_space.high)) and np.allclose(action_space.low, -action_space.high)):
+        raise UserError("%s needs finite action bounds with low == -high, got low=%s high=%s; wrap the "
+                        "environment in gymnasium.wrappers.RescaleAction(env, -1, 1)"
+                        % (algo_name, action_space.low, action_space.high))
+
+
+def make_envs(env_fn, seed, algo_name):
+    """Build the training and the test environment, check the action space, and seed both.
+
+    The training env is seeded with ``seed`` (its first ``reset`` and its action space, whose RNG draws the
+    random warm-up actions); the test env with ``seed + 1`` so that test episodes start from different
+    states than training episodes but are still reproducible. These seeded resets only seed the
+    environments' random generators; the loop starts every episode, the first one included, with a plain
+    ``reset()``.
+
+    Returns:
+        ``(env, test_env)``
+    """
+    env, test_env = env_fn(), env_fn()
+    check_action_space(env.action_space, algo_name)
+    if not isinstance(env.observation_space, spaces.Box) or len(env.observation_space.shape) != 1:
+        raise UserError("%s needs observations that are flat vectors (a 1-D Box space), got %s; flatten them "
+                        "with gymnasium.wrappers.FlattenObservation" % (algo_name, env.observation_space))
+    env.reset(seed=seed)
+    env.action_space.seed(seed)
+    test_env.reset(seed=seed + 1)
+    test_env.action_space.seed(seed + 1)
+    return env, test_env
+
+
+def polyak_update(net, net_targ, polyak):
+    """Move the target network towards the main one, in place: ``p_targ <- polyak * p_targ + (1-polyak) * p``."""
+    with torch.no_grad():
+        for p, p_targ in zip(net.parameters(), net_targ.parameters()):
+            p_targ.mul_(polyak).add_(p, alpha=1 - polyak)
+
+
+def updates_due(episode_over, pending, update_every):
+    """How many gradient updates to run now (the one place that decides the update schedule).
+
+    Args:
+        episode_over (bool): the step just taken ended an episode (terminated, truncated or cut).
+        pending (int): environment steps taken after the warm-up since the last block of updates.
+        update_every (int or None): None for "update at the end of each episode", N for "every N steps".
+
+    Returns:
+        int: the number of updates to run now (0 means not yet).
+    """
+    if update_every is None:
+        return pending if episode_over else 0
+    return pending if pending >= update_every else 0
+
+
+def _restore(obj, saved):
+    """Load a checkpoint entry into a module / optimizer (``load_state_dict``) or a tensor (in place)."""
+    if hasattr(obj, "load_state_dict"):
+        obj.load_state_dict(saved)
+    else:
+        with torch.no_grad():
+            obj.copy_(saved)
+
+
+def _snapshot(obj):
+    return obj.state_dict() if hasattr(obj, "state_dict") else obj.detach().clone()
+
+
+# ----------------------------------------------------------------------------------------------------------
+# The loop.
+# ----------------------------------------------------------------------------------------------------------
+
+def run_test_episodes(test_env, get_action, num_episodes, max_ep_len, logger):
+    """Run the deterministic policy for ``num_episodes`` episodes and store TestEpRet / TestEpLen."""
+    for _ in range(num_episodes):
+        obs, _ = test_env.reset()
+        ep_ret, ep_len, over = 0.0, 0, False
+        while not over:
+            obs, rew, terminated, truncated, _ = test_env.step(get_action(obs, True))
+            ep_ret += float(rew)
+            ep_len += 1
+            over = terminated or truncated or ep_len == max_ep_len
+        logger.store(TestEpRet=ep_ret, TestEpLen=ep_len)
+
+
+def train_loop(env, test_env, logger, replay_buffer, get_action, update, checkpoint_items, log_keys, *,
+               steps_per_epoch, epochs, start_steps, batch_size, max_ep_len, num_test_episodes, update_every,
+               save_freq):
+    """Interact, update, test, log and save: the main loop of DDPG, TD3 and SAC.
+
+    Args:
+        env, test_env: Gymnasium environments from :func:`make_envs`.
+        logger (EpochLogger): with ``setup_pytorch_saver`` already called.
+        replay_buffer (ReplayBuffer): where transitions go.
+        get_action (callable): ``get_action(obs, deterministic) -> np.ndarray [act_dim]``; with
+            ``deterministic=False`` it includes the algorithm's exploration (noise or sampling).
+        update (callable): ``update(batch, timer)`` runs one gradient update on a batch from
+            :meth:`ReplayBuffer.sample_batch` and stores its diagnostics in ``logger``; ``timer`` counts the
+            updates done before this one in the whole run (TD3 uses it for its delayed policy updates).
+        checkpoint_items (dict): name -> module, optimizer or tensor to save in / restore from checkpoints.
+        log_keys (dict): the algorithm's own diagnostics, key -> keyword arguments of
+            ``logger.log_tabular`` (e.g. ``{'QVals': dict(with_min_and_max=True)}``), logged in this order
+            after the shared ones.
+        steps_per_epoch, epochs, start_steps, batch_size, max_ep_len, num_test_episodes, update_every,
+        save_freq: as documented in the algorithms.
+
+    Resuming: when the logger was made with ``resume=True`` the checkpoint restores the networks, optimizers,
+    replay buffer, counters and all random number generators; the episode that was running at the end of the
+    saved epoch is abandoned and a new one starts with ``env.reset()`` (its transitions stay in the buffer).
+    When episodes end exactly at epoch boundaries, a resumed run continues exactly like an uninterrupted one.
+
+    Checkpoint cost: the filled part of the replay buffer is written every epoch,
+    ``(2 * obs_dim + act_dim + 2) * 4`` bytes per transition: 110 MB and about 0.7 s for a full 1M buffer on
+    Hopper (measured by ``bench/bench_off_policy.py``), small next to the tens of seconds an epoch of 5000
+    steps with updates takes, so checkpoints are written after every epoch rather than every ``save_freq``.
+    """
+    if update_every is not None and (int(update_every) != update_every or update_every < 1):
+        raise UserError("update_every must be None or a positive integer, got %r" % (update_every,))
+    if steps_per_epoch < 1 or epochs < 1:
+        raise UserError("steps_per_epoch and epochs must be at least 1, got %r and %r" % (steps_per_epoch, epochs))
+
+    t, first_epoch, num_updates, pending, elapsed_before = 0, 1, 0, 0, 0.0
+    state = logger.load_checkpoint(env=env)
+    if state is not None:
+        for name, obj in checkpoint_items.items():
+            _restore(obj, state[name])
+        replay_buffer.load_state_dict(state["replay_buffer"])
+        test_env.unwrapped.np_random.bit_generator.state = state["test_env_rng"]
+        t, num_updates, pending = int(state["t"]), int(state["num_updates"]), int(state["pending"])
+        first_epoch, elapsed_before = int(state["epoch"]) + 1, float(state["elapsed"])
+
+    start_time = time.time()
+    obs, ep_ret, ep_len = None, 0.0, 0
+    for epoch in range(first_epoch, epochs + 1):
+        for _ in range(steps_per_epoch):
+            # Episodes start lazily, so a run resumed at an epoch boundary calls reset() exactly where an
+            # uninterrupted run would have.
+            if obs is None:
+                obs, _ = env.reset()
+                ep_ret, ep_len = 0.0, 0
+
+            # Uniformly random actions at first, for exploration; then the policy (with its exploration).
+            act = env.action_space.sample() if t < start_steps else get_action(obs, False)
+            next_obs, rew, terminated, truncated, _ = env.step(act)
+            t += 1
+            ep_ret += float(rew)
+            ep_len += 1
+
+            # Only a true terminal state stops bootstrapping; truncation and the max_ep_len cut do not.
+            replay_buffer.store(obs, act, rew, next_obs, terminated)
+            obs = next_obs
+
+            episode_over = terminated or truncated or ep_len == max_ep_len
+            if episode_over:
+                logger.store(EpRet=ep_ret, EpLen=ep_len)
+                obs = None
+
+            if t > start_steps:
+                pending += 1
+            num_due = updates_due(episode_over, pending, update_every)
+            for _ in range(num_due):
+                update(replay_buffer.sample_batch(batch_size), num_updates)
+                num_updates += 1
+            pending -= num_due
+
+        run_test_episodes(test_env, get_action, num_test_episodes, max_ep_len, logger)
+        if epoch % save_freq == 0 or epoch == epochs:
+            logger.save_state({"env": env}, None)
+
+        elapsed = elapsed_before + time.time() - start_time
+        logger.log_tabular("Epoch", epoch)
+        logger.log_tabular("EpRet", with_min_and_max=True)
+        logger.log_tabular("TestEpRet", with_min_and_max=True)
+        logger.log_tabular("EpLen", average_only=True)
+        logger.log_tabular("TestEpLen", average_only=True)
+        logger.log_tabular("TotalEnvInteracts", t)
+        for key, options in log_keys.items():
+            logger.log_tabular(key, **options)
+        logger.log_tabular("Time", elapsed)
+        logger.dump_tabular()
+
+        # Every epoch ends with a resume point (after dump_tabular, so progress.txt never lags behind it).
+        checkpoint = {name: _snapshot(obj) for name, obj in checkpoint_items.items()}
+        checkpoint.update(epoch=epoch, t=t, num_updates=num_updates, pending=pending, elapsed=elapsed,
+                          replay_buffer=replay_buffer.state_dict(),
+                          test_env_rng=test_env.unwrapped.np_random.bit_generator.state)
+        logger.save_checkpoint(checkpoint, env=env)

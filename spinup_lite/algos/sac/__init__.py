@@ -1,0 +1,1 @@
+"""SAC: ``sac.py`` holds the training function, ``core.py`` the networks."""
