@@ -28,6 +28,9 @@ ALGORITHMS = tuple(spinup_lite.ALGOS)
 # Algorithms that can split their work over several processes (--cpu N). The off-policy ones keep one
 # replay buffer and update after every few steps, so they run in a single process.
 PARALLEL_ALGORITHMS = ("vpg", "trpo", "ppo")
+# Words an argument accepts in place of a value of its default's type (sac's alpha is a number, or 'auto'
+# to tune it automatically).
+NAMED_VALUES = {"sac": {"alpha": ("auto",)}}
 SUBCOMMANDS = {"test_policy": "spinup_lite.utils.test_policy", "plot": "spinup_lite.utils.plot"}
 
 # Short flags and the keys they stand for.
@@ -137,13 +140,7 @@ def load_algorithm(name):
         raise UserError("unknown algorithm %r%s; choose one of %s, or the subcommands %s"
                         % (name, _suggest(name, ALGORITHMS + tuple(SUBCOMMANDS)), ", ".join(ALGORITHMS),
                            " and ".join(SUBCOMMANDS)))
-    try:
-        return getattr(spinup_lite, name)
-    except ModuleNotFoundError as err:
-        if err.name and err.name.startswith("spinup_lite.algos.%s" % name):
-            raise UserError("the algorithm %s is not part of this installation yet (no module %s)"
-                            % (name, err.name))
-        raise
+    return getattr(spinup_lite, name)
 
 
 def check_env_id(env_id):
@@ -184,13 +181,15 @@ def _type_name(value):
     return type(value).__name__
 
 
-def check_value(flag, value, parameters):
+def check_value(flag, value, parameters, named_values=()):
     """Raise a UserError if ``value`` cannot be right for ``flag``; return the value (maybe tidied).
 
     The check uses the type of the algorithm's default where that is a bool, int, float, str or dict, and
-    knows what hidden sizes and activations look like.
+    knows what hidden sizes and activations look like. ``named_values`` are words accepted as they are.
     """
     key = flag.key
+    if isinstance(value, str) and value in named_values:
+        return value
     if key == "ac_kwargs:hidden_sizes":
         if isinstance(value, int) and not isinstance(value, bool):
             value = [value]
@@ -232,8 +231,9 @@ def check_value(flag, value, parameters):
     else:
         ok = True
     if not ok:
-        raise UserError("%s expects %s (its default is %r), got %r (%s)"
-                        % (flag.text, expected, default, value, _type_name(value)))
+        raise UserError("%s expects %s%s (its default is %r), got %r (%s)"
+                        % (flag.text, expected, "".join(" or %r" % word for word in named_values), default,
+                           value, _type_name(value)))
     return value
 
 
@@ -317,7 +317,8 @@ def build_grid(algo, tokens):
                             % (flag.text, top, top, algo))
         if not flag.values:
             raise UserError("%s was given no value; write it as %s VALUE [VALUE ...]" % (flag.text, flag.text))
-        values = [check_value(flag, safe_eval(text), parameters) for text in flag.values]
+        named = NAMED_VALUES.get(algo, {}).get(key, ())
+        values = [check_value(flag, safe_eval(text), parameters, named) for text in flag.values]
         if key == "env_name":
             for env_id in values:
                 check_env_id(env_id)

@@ -151,6 +151,15 @@ def test_seed_example_ddpg_suffixes(fakes):
     assert suffixes == ["_h128-128_ac-actrelu", "_h128-128_ac-acttanh", "_h300_ac-actrelu", "_h300_ac-acttanh"]
 
 
+def test_named_values_are_accepted_where_the_algorithm_knows_them():
+    grid, _, _ = run.build_grid("sac", ["--env", "Pendulum-v1", "--alpha", "auto", "0.1"])
+    assert grid.vals[grid.keys.index("alpha")] == ["auto", 0.1]
+    with pytest.raises(UserError, match="--alpha expects a number or 'auto'"):
+        run.build_grid("sac", ["--env", "Pendulum-v1", "--alpha", "high"])
+    with pytest.raises(UserError, match="--gamma expects a number \\(its default"):
+        run.build_grid("sac", ["--env", "Pendulum-v1", "--gamma", "auto"])
+
+
 def test_whole_floats_count_as_ints(fakes):
     grid, _, _ = run.build_grid("ppo", ["--env", "CartPole-v1", "--steps_per_epoch", "4e3", "--gamma", "1"])
     (variant,) = grid.variants()
@@ -370,16 +379,9 @@ def test_cli_refuses_code_in_values_without_running_it(tmp_path):
 
 
 def test_real_algorithm_signatures_are_understood():
-    """With the real algorithms (when they are installed), the launcher reads their signatures."""
-    available = []
-    for name in spinup_lite.ALGOS:
-        try:
-            run.load_algorithm(name)
-        except UserError:
-            continue
-        available.append(name)
-    if not available:
-        pytest.skip("no algorithm of spinup_lite is importable yet")
+    """With the real algorithms, the launcher reads all six signatures."""
+    available = [name for name in spinup_lite.ALGOS if run.load_algorithm(name)]
+    assert available == list(spinup_lite.ALGOS)
     for name in available:
         grid, fn, _ = run.build_grid(name, ["--env", "CartPole-v1" if name in run.PARALLEL_ALGORITHMS
                                             else "Pendulum-v1", "--epochs", "1", "--seed", "0", "1",
