@@ -2,14 +2,21 @@
 
     python bench/bench_off_policy.py                      # SAC and TD3, Hopper-v5, 3000 measured steps
     python bench/bench_off_policy.py --algos sac --steps 5000 --threads 2 --repeats 2
+    python bench/bench_off_policy.py --repeats 3 --sb3-ftz         # also SB3 with denormals flushed
 
 What is measured: environment steps per second *including the gradient updates*, on Hopper-v5 with (400, 300)
 networks, batch 100, a 1M replay buffer, ``update_every=50`` (50 updates every 50 steps; SB3:
 ``train_freq=50, gradient_steps=50``) and ``--warmup`` random steps before learning starts
 (``start_steps`` / ``learning_starts``). Each run takes ``2 * steps`` steps (``steps >= warmup``) and the
-second half is timed, so the window has updates throughout and no set-up cost. spinup_lite is timed from its own progress rows (the Time column of epoch 2
-minus epoch 1, test episodes switched off; its per-epoch logging and checkpoint are inside the window);
-SB3 is timed with a callback at the same two steps.
+second half is timed, so the window has updates throughout and no set-up cost. spinup_lite is timed from its
+own progress rows (the Time column of epoch 2 minus epoch 1, test episodes switched off; its per-epoch logging
+and checkpoint are inside the window); SB3 is timed with a callback at the same two steps. Both also report the
+CPU time of the process over the same window (``time.process_time``), which is less disturbed than wall-clock
+time when other programs share the machine (with one thread; with more it adds up the threads).
+
+spinup_lite runs its updates with denormal floats flushed to zero (see
+``off_policy.denormals_flushed_to_zero``); SB3 does not. ``--sb3-ftz`` adds a third configuration, SB3 with
+the same setting, so the share of the speed-up that comes from this one setting can be read off.
 
 Each configuration runs in a fresh subprocess, one after the other, with the same ``torch.set_num_threads``.
 Then, in the same process, one gradient update is timed in isolation (the real ``update`` of the training
@@ -63,11 +70,19 @@ def run_spinup_lite(algo, steps, warmup, update_every):
     from spinup_lite.algos import off_policy
 
     # Keep hold of the real update function and buffer of the run, to time one update in isolation after it.
-    captured = {}
+    captured, cpu_marks = {}, []
     real_train_loop = off_policy.train_loop
 
     def capturing_train_loop(env, test_env, logger, replay_buffer, get_action, update, *args, **kwargs):
         captured.update(update=update, buffer=replay_buffer, logger=logger)
+        # CPU seconds of this process at the end of each epoch, next to the wall-clock Time column.
+        real_dump = logger.dump_tabular
+
+        def timed_dump():
+            real_dump()
+            cpu_marks.append(time.process_time())
+
+        logger.dump_tabular = timed_dump
         return real_train_loop(env, test_env, logger, replay_buffer, get_action, update, *args, **kwargs)
 
     off_policy.train_loop = capturing_train_loop
@@ -83,14 +98,17 @@ def run_spinup_lite(algo, steps, warmup, update_every):
 
     update, buffer, logger = captured["update"], captured["buffer"], captured["logger"]
     counter = iter(range(10 ** 9))
-    update_time = time_isolated(lambda: update(buffer.sample_batch(100), next(counter)), 200)
+    with off_policy.denormals_flushed_to_zero():    # as train_loop runs its updates
+        update_time = time_isolated(lambda: update(buffer.sample_batch(100), next(counter)), 200)
     logger.epoch_dict.clear()
-    return dict(steps_per_s=steps / window, update_ms=update_time * 1e3, peak_rss_mb=peak_rss_mb())
+    return dict(steps_per_s=steps / window, cpu_ms_per_step=(cpu_marks[1] - cpu_marks[0]) / steps * 1e3,
+                update_ms=update_time * 1e3, peak_rss_mb=peak_rss_mb())
 
 
-def run_sb3(algo, steps, warmup, update_every):
+def run_sb3(algo, steps, warmup, update_every, flush_denormal=False):
     import gymnasium as gym
     import numpy as np
+    import torch
     from stable_baselines3 import SAC, TD3
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.noise import NormalActionNoise
@@ -102,7 +120,7 @@ def run_sb3(algo, steps, warmup, update_every):
 
         def _on_step(self):
             if self.num_timesteps in self.marks:
-                self.times[self.num_timesteps] = time.perf_counter()
+                self.times[self.num_timesteps] = (time.perf_counter(), time.process_time())
             return True
 
     env = gym.make(ENV_ID)
@@ -115,12 +133,16 @@ def run_sb3(algo, steps, warmup, update_every):
         act_dim = env.action_space.shape[0]
         model = TD3("MlpPolicy", env, action_noise=NormalActionNoise(np.zeros(act_dim), 0.1 * np.ones(act_dim)),
                     policy_delay=2, target_policy_noise=0.2, target_noise_clip=0.5, **common)
+    if flush_denormal:
+        # Optional: give SB3 the same denormal flushing that spinup_lite's train_loop uses (SB3 does not).
+        torch.set_flush_denormal(True)
     timer = StepTimer({steps, 2 * steps})
     model.learn(total_timesteps=2 * steps, callback=timer)
-    window = timer.times[2 * steps] - timer.times[steps]
+    (wall_1, cpu_1), (wall_2, cpu_2) = timer.times[steps], timer.times[2 * steps]
     # One gradient step of SB3 in isolation, the same way.
     update_time = time_isolated(lambda: model.train(gradient_steps=1, batch_size=100), 200)
-    return dict(steps_per_s=steps / window, update_ms=update_time * 1e3, peak_rss_mb=peak_rss_mb())
+    return dict(steps_per_s=steps / (wall_2 - wall_1), cpu_ms_per_step=(cpu_2 - cpu_1) / steps * 1e3,
+                update_ms=update_time * 1e3, peak_rss_mb=peak_rss_mb())
 
 
 def full_buffer_memory():
@@ -159,8 +181,10 @@ def child_main(args):
         result = full_buffer_memory()
     else:
         lib, algo = args.child.split(":")
-        run = run_spinup_lite if lib == "spinup_lite" else run_sb3
-        result = run(algo, args.steps, args.warmup, args.update_every)
+        if lib == "spinup_lite":
+            result = run_spinup_lite(algo, args.steps, args.warmup, args.update_every)
+        else:
+            result = run_sb3(algo, args.steps, args.warmup, args.update_every, lib == "sb3+ftz")
     print("RESULT " + json.dumps(result))
 
 
@@ -183,6 +207,8 @@ def main():
     parser.add_argument("--update-every", type=int, default=50)
     parser.add_argument("--threads", type=int, default=1, help="torch.set_num_threads for both libraries")
     parser.add_argument("--repeats", type=int, default=1, help="alternate the two libraries this many times")
+    parser.add_argument("--sb3-ftz", action="store_true",
+                        help="also run SB3 with denormals flushed to zero, as spinup_lite's updates run")
     parser.add_argument("--child", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
@@ -193,24 +219,30 @@ def main():
     print("%s, networks %s, batch 100, buffer 1M, %d updates every %d steps, warm-up %d, %d timed steps, "
           "%d torch thread(s)" % (ENV_ID, HIDDEN, args.update_every, args.update_every, args.warmup,
                                   args.steps, args.threads))
+    libs = ("spinup_lite", "sb3") + (("sb3+ftz",) if args.sb3_ftz else ())
     summary = {}
     for algo in args.algos:
-        results = {"spinup_lite": [], "sb3": []}
+        results = {lib: [] for lib in libs}
         for _ in range(args.repeats):
-            for lib in ("spinup_lite", "sb3"):
+            for lib in libs:
                 results[lib].append(run_child(args, "%s:%s" % (lib, algo)))
         best = {lib: max(rs, key=lambda r: r["steps_per_s"]) for lib, rs in results.items()}
-        ratio = best["spinup_lite"]["steps_per_s"] / best["sb3"]["steps_per_s"]
-        for lib in ("spinup_lite", "sb3"):
+        for lib in libs:
             r = best[lib]
             bound = 1e3 / r["update_ms"]
-            print("%-4s %-12s %7.1f steps/s (runs: %s) | one update %.2f ms -> bound %.1f steps/s, reached %3.0f%%"
-                  " | peak RSS %.0f MB" % (algo.upper(), lib, r["steps_per_s"],
-                                           ", ".join("%.1f" % x["steps_per_s"] for x in results[lib]),
-                                           r["update_ms"], bound, 100 * r["steps_per_s"] / bound,
-                                           r["peak_rss_mb"]))
-        print("%-4s ratio spinup_lite / sb3: %.2fx" % (algo.upper(), ratio))
-        summary[algo] = dict(best, ratio=ratio)
+            runs_per_s = ", ".join("%.1f" % x["steps_per_s"] for x in results[lib])
+            runs_cpu = ", ".join("%.2f" % x["cpu_ms_per_step"] for x in results[lib])
+            print("%-4s %-12s %7.1f steps/s (runs: %s) | %.2f CPU ms/step (runs: %s) | one update %.2f ms -> "
+                  "bound %.1f steps/s, reached %3.0f%% | peak RSS %.0f MB"
+                  % (algo.upper(), lib, r["steps_per_s"], runs_per_s, r["cpu_ms_per_step"], runs_cpu,
+                     r["update_ms"], bound, 100 * r["steps_per_s"] / bound, r["peak_rss_mb"]))
+        ratios = {lib: best["spinup_lite"]["steps_per_s"] / best[lib]["steps_per_s"] for lib in libs[1:]}
+        cpu_ratios = {lib: min(x["cpu_ms_per_step"] for x in results[lib])
+                      / min(x["cpu_ms_per_step"] for x in results["spinup_lite"]) for lib in libs[1:]}
+        for lib in libs[1:]:
+            print("%-4s ratio spinup_lite / %s: %.2fx in steps/s (best runs), %.2fx in CPU time per step"
+                  % (algo.upper(), lib, ratios[lib], cpu_ratios[lib]))
+        summary[algo] = dict(best, ratio=ratios["sb3"], cpu_ratio=cpu_ratios["sb3"], runs=results)
     memory = run_child(args, "memory")
     print("Full 1M Hopper buffer + SAC networks: peak RSS %.0f MB (%.0f MB before the buffer); checkpoint "
           "%.0f MB written in %.2f s" % (memory["peak_rss_mb"], memory["rss_before_buffer_mb"],

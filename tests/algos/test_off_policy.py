@@ -155,6 +155,52 @@ def test_updates_due_is_the_single_schedule_rule():
     assert off_policy.updates_due(episode_over=False, pending=4, update_every=4) == 4
 
 
+def test_updates_run_with_denormals_flushed_and_the_setting_is_restored_afterwards(tmp_path):
+    # 1e-30 * 1e-10 = 1e-40 is a float32 denormal: zero when flushing, a tiny nonzero number otherwise.
+    def tiny_product():
+        return (torch.tensor(1e-30) * torch.tensor(1e-10)).item()
+
+    assert tiny_product() != 0.0, "flushing must be off before the run (the default)"
+    seen = []
+    run_loop(tmp_path, CountingEnv(terminate_after=(7,)), lambda batch, timer: seen.append(tiny_product()),
+             steps=30, start_steps=10)
+    assert len(seen) > 0 and all(value == 0.0 for value in seen)
+    assert tiny_product() != 0.0, "the loop must restore the caller's setting"
+
+
+def test_denormal_context_restores_the_setting_even_after_an_exception():
+    with pytest.raises(RuntimeError):
+        with off_policy.denormals_flushed_to_zero():
+            assert off_policy._flushing_denormals()
+            raise RuntimeError("an update failed")
+    assert not off_policy._flushing_denormals()
+
+
+def test_diagnostic_array_is_a_detached_copy():
+    q = torch.tensor([1.0, 2.0, 3.0], requires_grad=True) * 2
+    arr = off_policy.diagnostic_array(q)
+    assert isinstance(arr, np.ndarray) and arr.dtype == np.float32 and arr.tolist() == [2.0, 4.0, 6.0]
+    with torch.no_grad():
+        q.add_(1.0)                 # a view would change with the tensor; the copy must not
+    assert arr.tolist() == [2.0, 4.0, 6.0]
+
+
+def test_polyak_update_on_modules_and_on_parameter_lists():
+    torch.manual_seed(0)
+    net, net_targ = torch.nn.Linear(3, 2), torch.nn.Linear(3, 2)
+    before = [p.detach().clone() for p in net_targ.parameters()]
+    expected = [0.9 * t + 0.1 * p.detach() for p, t in zip(net.parameters(), before)]
+    off_policy.polyak_update(net, net_targ, polyak=0.9)
+    for p_targ, e in zip(net_targ.parameters(), expected):
+        torch.testing.assert_close(p_targ.detach(), e)
+    # The same with lists, which may hold only part of the parameters: the others must not move.
+    bias_before = net_targ.bias.detach().clone()
+    expected_weight = 0.5 * net_targ.weight.detach() + 0.5 * net.weight.detach()
+    off_policy.polyak_update([net.weight], [net_targ.weight], polyak=0.5)
+    torch.testing.assert_close(net_targ.weight.detach(), expected_weight)
+    assert torch.equal(net_targ.bias.detach(), bias_before)
+
+
 def test_terminated_truncated_and_max_ep_len_are_stored_correctly(tmp_path):
     # Even episodes terminate after 3 steps; odd ones never do and are cut by the time limit after 5.
     # (Episode 0 is the seeding reset in run_loop; training starts with episode 1.)

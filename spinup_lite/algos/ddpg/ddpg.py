@@ -34,7 +34,7 @@ def compute_loss_q(ac, ac_targ, data, gamma):
         q_pi_targ = ac_targ.q(data["obs2"], ac_targ.pi(data["obs2"]))
         backup = data["rew"] + gamma * (1 - data["done"]) * q_pi_targ
     loss_q = ((q - backup) ** 2).mean()
-    return loss_q, dict(QVals=q.detach().numpy())
+    return loss_q, dict(QVals=off_policy.diagnostic_array(q))
 
 
 def compute_loss_pi(ac, data):
@@ -101,6 +101,9 @@ def ddpg(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, ste
     ac_targ = deepcopy(ac)
     for p in ac_targ.parameters():
         p.requires_grad = False
+    # Parameter lists built once, not at every update: walking the modules costs more than the averaging.
+    q_params = list(ac.q.parameters())
+    all_params, all_targ_params = list(ac.parameters()), list(ac_targ.parameters())
     var_counts = tuple(sum(p.numel() for p in m.parameters()) for m in (ac.pi, ac.q))
     logger.log("\nNumber of parameters: \t pi: %d, \t q: %d\n" % var_counts)
 
@@ -109,7 +112,7 @@ def ddpg(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, ste
     # fused=True does the whole Adam step of a tensor in one kernel: same maths, about 2.5x faster on CPU
     # than the default loop of element-wise operations (which took a third of an update's time).
     pi_optimizer = Adam(ac.pi.parameters(), lr=pi_lr, fused=True)
-    q_optimizer = Adam(ac.q.parameters(), lr=q_lr, fused=True)
+    q_optimizer = Adam(q_params, lr=q_lr, fused=True)
 
     logger.setup_pytorch_saver(ac, env.observation_space, env.action_space, ac_kwargs)
 
@@ -121,16 +124,16 @@ def ddpg(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, ste
         q_optimizer.step()
 
         # One gradient ascent step for the policy, with Q frozen (no need for gradients of its weights).
-        for p in ac.q.parameters():
+        for p in q_params:
             p.requires_grad = False
         pi_optimizer.zero_grad()
         loss_pi = compute_loss_pi(ac, data)
         loss_pi.backward()
         pi_optimizer.step()
-        for p in ac.q.parameters():
+        for p in q_params:
             p.requires_grad = True
 
-        off_policy.polyak_update(ac, ac_targ, polyak)
+        off_policy.polyak_update(all_params, all_targ_params, polyak)
         logger.store(LossQ=loss_q.item(), LossPi=loss_pi.item(), **info)
 
     def get_action(obs, deterministic):

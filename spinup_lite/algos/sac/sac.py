@@ -45,7 +45,7 @@ def compute_loss_q(ac, ac_targ, data, gamma, alpha):
         q_pi_targ = torch.min(ac_targ.q1(data["obs2"], act2), ac_targ.q2(data["obs2"], act2))
         backup = data["rew"] + gamma * (1 - data["done"]) * (q_pi_targ - alpha * logp_act2)
     loss_q = ((q1 - backup) ** 2).mean() + ((q2 - backup) ** 2).mean()
-    return loss_q, dict(Q1Vals=q1.detach().numpy(), Q2Vals=q2.detach().numpy())
+    return loss_q, dict(Q1Vals=off_policy.diagnostic_array(q1), Q2Vals=off_policy.diagnostic_array(q2))
 
 
 def compute_loss_pi(ac, data, alpha):
@@ -123,6 +123,9 @@ def sac(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, step
         p.requires_grad = False
     # One optimizer for both Q-functions: their losses are summed, so one step updates both.
     q_params = list(itertools.chain(ac.q1.parameters(), ac.q2.parameters()))
+    # Only the target Q-functions are ever used (SAC has no target policy: a' is sampled from the current
+    # policy), so polyak averaging skips ac_targ.pi; the lists are built once rather than at every update.
+    q_targ_params = list(itertools.chain(ac_targ.q1.parameters(), ac_targ.q2.parameters()))
     var_counts = tuple(sum(p.numel() for p in m.parameters()) for m in (ac.pi, ac.q1, ac.q2))
     logger.log("\nNumber of parameters: \t pi: %d, \t q1: %d, \t q2: %d\n" % var_counts)
 
@@ -174,8 +177,9 @@ def sac(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, step
             alpha_optimizer.step()
             logger.store(Alpha=current_alpha.item())
 
-        off_policy.polyak_update(ac, ac_targ, polyak)
-        logger.store(LossQ=loss_q.item(), LossPi=loss_pi.item(), LogPi=logp_pi.detach().numpy(), **info)
+        off_policy.polyak_update(q_params, q_targ_params, polyak)
+        logger.store(LossQ=loss_q.item(), LossPi=loss_pi.item(), LogPi=off_policy.diagnostic_array(logp_pi),
+                     **info)
 
     def get_action(obs, deterministic):
         return ac.act(torch.as_tensor(obs, dtype=torch.float32), deterministic)

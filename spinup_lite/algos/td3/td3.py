@@ -61,7 +61,7 @@ def compute_loss_q(ac, ac_targ, data, gamma, target_noise, noise_clip, act_limit
         q_pi_targ = torch.min(ac_targ.q1(data["obs2"], act2), ac_targ.q2(data["obs2"], act2))
         backup = data["rew"] + gamma * (1 - data["done"]) * q_pi_targ
     loss_q = ((q1 - backup) ** 2).mean() + ((q2 - backup) ** 2).mean()
-    return loss_q, dict(Q1Vals=q1.detach().numpy(), Q2Vals=q2.detach().numpy())
+    return loss_q, dict(Q1Vals=off_policy.diagnostic_array(q1), Q2Vals=off_policy.diagnostic_array(q2))
 
 
 def compute_loss_pi(ac, data):
@@ -134,6 +134,8 @@ def td3(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, step
         p.requires_grad = False
     # One optimizer for both Q-functions: their losses are summed, so one step updates both.
     q_params = list(itertools.chain(ac.q1.parameters(), ac.q2.parameters()))
+    # Built once, not at every polyak update: walking the modules costs more than the averaging itself.
+    all_params, all_targ_params = list(ac.parameters()), list(ac_targ.parameters())
     var_counts = tuple(sum(p.numel() for p in m.parameters()) for m in (ac.pi, ac.q1, ac.q2))
     logger.log("\nNumber of parameters: \t pi: %d, \t q1: %d, \t q2: %d\n" % var_counts)
 
@@ -164,7 +166,7 @@ def td3(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, step
             pi_optimizer.step()
             for p in q_params:
                 p.requires_grad = True
-            off_policy.polyak_update(ac, ac_targ, polyak)
+            off_policy.polyak_update(all_params, all_targ_params, polyak)
             logger.store(LossPi=loss_pi.item())
 
     def get_action(obs, deterministic):
