@@ -7,10 +7,14 @@ parts:
     chapters:
       - file: book/en/about
       - file: book/en/installation
+      - file: book/en/exercises
+      - file: book/en/solutions
   - caption: 中文
     chapters:
       - file: book/zh/about
       - file: book/zh/installation
+      - file: book/zh/exercises
+      - file: book/zh/solutions
   - caption: Reference · 参考
     chapters:
       - file: book/terminology

@@ -1,0 +1,102 @@
+"""The autograder for the course's exercises.
+
+From a terminal::
+
+    python -m spinup_lite.grade exercises/problem_set_1/exercise1_1.py [--json report.json]
+
+From a notebook::
+
+    from spinup_lite.grade import check
+    check("1.1", gaussian_likelihood)
+
+Both run every check of the exercise on the submission in a separate, limited process (see
+:mod:`spinup_lite.grade.sandbox`), compare what came back with the reference here, in the grader's process,
+and report per check: pass or fail, points, and what was expected versus what came back.
+"""
+import os
+import secrets
+
+import numpy as np
+
+from spinup_lite.grade.exercises import EXERCISES, get_exercise, identify
+from spinup_lite.grade.report import CheckResult, Report
+from spinup_lite.grade.sandbox import run_in_sandbox
+
+__all__ = ["check", "grade", "grade_file", "Report", "CheckResult", "EXERCISES"]
+
+DEFAULT_MEMORY_LIMIT_GB = 3.0
+
+
+def grade(exercise_id, submission, *, seed=None, skip_training=False, time_limit=None,
+          memory_limit_gb=DEFAULT_MEMORY_LIMIT_GB, startup_time_limit=120.0, label=None):
+    """Grade a submission and return the :class:`Report`.
+
+    Args:
+        exercise_id (str): ``"1.1"``, ``"1.2"`` or ``"1.3"``.
+        submission (dict): ``{"kind": "file", "path": ...}`` or ``{"kind": "objects", "objects": {...}}``.
+        seed (int or None): seed of the hidden checks' inputs; None draws a fresh one (printed in the report).
+        skip_training (bool): leave out long training checks (exercise 1.2); the report says so.
+        time_limit (float or None): override every check's time limit, in seconds.
+        memory_limit_gb (float): address-space limit of the sandbox process.
+        startup_time_limit (float): seconds allowed to import torch and load the submission.
+        label (str or None): how the submission is named in the report.
+    """
+    exercise = get_exercise(exercise_id)
+    seed = secrets.randbelow(2 ** 31) if seed is None else int(seed)
+    rng = np.random.default_rng(seed)
+    report = Report(exercise.id, exercise.title, label or submission.get("path", "<notebook objects>"), seed)
+    checks = []
+    for check in exercise.checks:
+        if check.training and skip_training:
+            report.notes.append("the training check %r (%d points) was skipped" % (check.name, check.points))
+            report.skipped_points += check.points
+        else:
+            checks.append(check)
+    cases = [check.make_case(rng) for check in checks]
+    outcomes = run_in_sandbox(submission, cases, [c.probe for c in checks],
+                              [time_limit or c.time_limit for c in checks], memory_limit_gb=memory_limit_gb,
+                              startup_time_limit=startup_time_limit)
+    for check, case, outcome in zip(checks, cases, outcomes):
+        if outcome.status == "ok":
+            try:
+                passed, message = check.evaluate(case, outcome.meta, outcome.arrays)
+            except Exception as exc:  # a malformed reply must not stop the grader
+                passed, message = False, "the grader could not read what your code returned (%s: %s)" % (
+                    type(exc).__name__, exc)
+        else:
+            passed, message = False, outcome.message
+        report.results.append(CheckResult(check.name, check.hidden, bool(passed),
+                                          check.points if passed else 0, check.points, message))
+    return report
+
+
+def grade_file(path, **kwargs):
+    """Grade an exercise file; which exercise it is comes from its name or its ``EXERCISE = "..."`` line."""
+    return grade(identify(path), dict(kind="file", path=os.path.abspath(path)), label=path, **kwargs)
+
+
+def check(exercise_id, *objects, seed=None, skip_training=False, time_limit=None, quiet=False, **named):
+    """Grade objects defined in a notebook (or any Python session), print the report and return it.
+
+    The objects are sent to the sandbox with cloudpickle. Pass them in the order the exercise names them, or
+    by name::
+
+        check("1.1", gaussian_likelihood)
+        check("1.2", ExerciseActorCritic, skip_training=True)
+        check("1.3", compute_target, compute_loss_q, compute_loss_pi)
+
+    Returns:
+        Report
+    """
+    exercise = get_exercise(exercise_id)
+    if len(objects) > len(exercise.names):
+        from spinup_lite.utils.errors import UserError
+        raise UserError("exercise %s takes %d objects (%s), got %d" % (exercise.id, len(exercise.names),
+                                                                       ", ".join(exercise.names), len(objects)))
+    namespace = dict(zip(exercise.names, objects))
+    namespace.update(named)
+    report = grade(exercise.id, dict(kind="objects", objects=namespace), seed=seed, skip_training=skip_training,
+                   time_limit=time_limit, label="objects from this session: " + ", ".join(sorted(namespace)))
+    if not quiet:
+        print(report.text())
+    return report

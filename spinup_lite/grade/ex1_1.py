@@ -1,0 +1,97 @@
+"""Exercise 1.1, Gaussian log-likelihood: inputs, reference and evaluation (run in the grader process).
+
+The reference is ``torch.distributions.Normal`` in float64. The known mistakes below are the ones students
+make most often; when a wrong answer matches one exactly, the report says which.
+"""
+import math
+
+import numpy as np
+import torch
+from torch.distributions import Normal
+
+from spinup_lite.grade import compare
+
+ATOL, RTOL = 1e-4, 1e-5
+
+
+def make_case(rng, batch, dim, log_std_low=-1.0, log_std_high=0.5, log_std_shape=None, gradients=False,
+              spread=1.0):
+    """Random means, log-stds and samples drawn from those Gaussians (float32).
+
+    Args:
+        rng (np.random.Generator): where the numbers come from.
+        batch, dim (int): the batch size and the dimension of the Gaussians.
+        log_std_low, log_std_high (float): log-stds are uniform in this range.
+        log_std_shape (tuple or None): shape of ``log_std``; default ``(batch, dim)``, ``(dim,)`` tests
+            broadcasting a state-independent log-std over the batch.
+        gradients (bool): also ask the probe for the gradients with respect to ``mu`` and ``log_std``.
+        spread (float): samples are ``mu + spread * std * z`` with ``z`` standard normal.
+    """
+    log_std_shape = (batch, dim) if log_std_shape is None else tuple(log_std_shape)
+    mu = rng.normal(0.0, 1.0, (batch, dim))
+    log_std = rng.uniform(log_std_low, log_std_high, log_std_shape)
+    x = mu + spread * np.exp(log_std) * rng.normal(0.0, 1.0, (batch, dim))
+    return dict(x=x.astype(np.float32), mu=mu.astype(np.float32), log_std=log_std.astype(np.float32),
+                gradients=gradients)
+
+
+def reference(case):
+    """Log-likelihoods ``[batch]`` and their gradients, in float64."""
+    x = torch.as_tensor(case["x"], dtype=torch.float64)
+    mu = torch.tensor(case["mu"], dtype=torch.float64, requires_grad=True)
+    log_std = torch.tensor(case["log_std"], dtype=torch.float64, requires_grad=True)
+    logp = Normal(mu, torch.exp(log_std)).log_prob(x).sum(dim=-1)
+    grad_mu, grad_log_std = torch.autograd.grad(logp.sum(), [mu, log_std])
+    return logp.detach().numpy(), grad_mu.numpy(), grad_log_std.numpy()
+
+
+def known_mistakes(case):
+    """(description, wrong log-likelihoods) pairs for the usual slips."""
+    x, mu = case["x"].astype(np.float64), case["mu"].astype(np.float64)
+    log_std = np.broadcast_to(case["log_std"].astype(np.float64), x.shape)
+    z2 = ((x - mu) / np.exp(log_std)) ** 2
+    const = 0.5 * math.log(2 * math.pi)
+    return [
+        ("leave out the log-std term (-log_std summed over the dimensions)", (-0.5 * z2 - const).sum(-1)),
+        ("leave out the constant -0.5*log(2*pi) for each dimension", (-0.5 * z2 - log_std).sum(-1)),
+        ("forget the factor 1/2 in front of the squared term", (-z2 - log_std - const).sum(-1)),
+        ("add the log-std term instead of subtracting it", (-0.5 * z2 + log_std - const).sum(-1)),
+        ("divide (x - mu)^2 by the standard deviation instead of the variance",
+         (-0.5 * (x - mu) ** 2 / np.exp(log_std) - log_std - const).sum(-1)),
+        ("take the mean over the dimensions instead of the sum", (-0.5 * z2 - log_std - const).mean(-1)),
+    ]
+
+
+def shape_hint_for(batch, dim):
+    def hint(got):
+        if got == (batch, dim):
+            return ("You returned one value per action dimension; a diagonal Gaussian's log-likelihood is the "
+                    "sum over the last axis (dim=-1), one number per batch element.")
+        if got == (dim,) and dim != batch:
+            return "You summed over the batch axis (dim=0); sum over the last axis (the dimensions) instead."
+        if got == ():
+            return "You returned a single number; sum over the last axis only, giving one value per batch element."
+        if got == (batch, 1):
+            return "Sum with keepdim=False (the default): the result should have shape [batch], not [batch, 1]."
+        return None
+    return hint
+
+
+def evaluate_values(case, meta, arrays):
+    expected, _, _ = reference(case)
+    batch, dim = case["x"].shape
+    return compare.check_values(meta.get("result"), arrays.get("result"), expected, "log-likelihoods",
+                                atol=ATOL, rtol=RTOL, shape_hint=shape_hint_for(batch, dim),
+                                mistakes=known_mistakes(case))
+
+
+def evaluate_gradients(case, meta, arrays):
+    passed, message = evaluate_values(case, meta, arrays)
+    if not passed:
+        return False, message
+    _, grad_mu, grad_log_std = reference(case)
+    hint = "did you convert to numpy or call .detach()/.item() inside the function?"
+    return compare.combine(
+        (passed, message),
+        compare.check_gradient(arrays.get("grad_mu"), grad_mu, "mu", missing_hint=hint),
+        compare.check_gradient(arrays.get("grad_log_std"), grad_log_std, "log_std", missing_hint=hint))
