@@ -350,40 +350,42 @@ def browser_checks(site: Path, timeout: float) -> list[str]:
     )
     chromedriver_process = subprocess.Popen([chromedriver, f"--port={driver_port}"], **quiet)
     driver = WebDriver(f"http://127.0.0.1:{driver_port}")
+    # Removed only after Chromium has quit (it keeps writing to its profile until then).
+    profile = tempfile.mkdtemp(prefix="browser-check-")
     try:
-        with tempfile.TemporaryDirectory(prefix="browser-check-") as profile:
-            wait_for_http(f"{base_url}/index.html", 30, "the local web server")
-            wait_for_http(f"http://127.0.0.1:{driver_port}/status", 30, "chromedriver")
-            driver.start(chromium, profile)
-            states = {}
-            for language in LANGUAGES:
-                for name in names:
-                    try:
-                        states[language, name] = check_page(driver, base_url, language, name, timeout)
-                        check_twin_link(driver, base_url, language, name, timeout)
-                        state = states[language, name]
-                        print(f"ok   book/{language}/{name}.html: math {state['math']}, plots {state['images']}, "
-                              f"copy buttons {state['copyButtons']}, language link works")
-                    except CheckFailed as failure:
-                        problems.append(str(failure))
-                        print(f"FAIL {failure}")
+        wait_for_http(f"{base_url}/index.html", 30, "the local web server")
+        wait_for_http(f"http://127.0.0.1:{driver_port}/status", 30, "chromedriver")
+        driver.start(chromium, profile)
+        states = {}
+        for language in LANGUAGES:
             for name in names:
-                if ("en", name) in states and ("zh", name) in states:
-                    en_images, zh_images = states["en", name]["images"], states["zh", name]["images"]
-                    if en_images != zh_images:
-                        problems.append(f"{name}: {en_images} plots in English but {zh_images} in Chinese")
-            for language in LANGUAGES:
-                page_states = [s for (lang, _), s in states.items() if lang == language]
-                if not any(s["math"] > 0 for s in page_states):
-                    problems.append(f"no {language} page showed rendered math")
-                if not any(s["images"] > 0 for s in page_states):
-                    problems.append(f"no {language} page showed a plot image")
+                try:
+                    states[language, name] = check_page(driver, base_url, language, name, timeout)
+                    check_twin_link(driver, base_url, language, name, timeout)
+                    state = states[language, name]
+                    print(f"ok   book/{language}/{name}.html: math {state['math']}, plots {state['images']}, "
+                          f"copy buttons {state['copyButtons']}, language link works")
+                except CheckFailed as failure:
+                    problems.append(str(failure))
+                    print(f"FAIL {failure}")
+        for name in names:
+            if ("en", name) in states and ("zh", name) in states:
+                en_images, zh_images = states["en", name]["images"], states["zh", name]["images"]
+                if en_images != zh_images:
+                    problems.append(f"{name}: {en_images} plots in English but {zh_images} in Chinese")
+        for language in LANGUAGES:
+            page_states = [s for (lang, _), s in states.items() if lang == language]
+            if not any(s["math"] > 0 for s in page_states):
+                problems.append(f"no {language} page showed rendered math")
+            if not any(s["images"] > 0 for s in page_states):
+                problems.append(f"no {language} page showed a plot image")
     except CheckFailed as failure:
         problems.append(str(failure))
     finally:
         driver.quit()
         stop(chromedriver_process)
         stop(server)
+        shutil.rmtree(profile, ignore_errors=True)
     return problems
 
 
