@@ -18,6 +18,8 @@ import os
 import torch
 import torch.nn as nn
 
+from spinup_lite.algos.ddpg.core import mlp  # a plain stack of linear layers (the bug is not in it)
+
 EXERCISE = "2.2"
 
 SETTINGS = {
@@ -26,14 +28,6 @@ SETTINGS = {
     "full": ("HalfCheetah-v5", 50, 5000, 10000, (400, 300)),
 }
 SEEDS = [0, 10, 20]
-
-
-def mlp(sizes, activation, output_activation=nn.Identity):
-    layers = []
-    for i in range(len(sizes) - 1):
-        act = activation if i < len(sizes) - 2 else output_activation
-        layers += [nn.Linear(sizes[i], sizes[i + 1]), act()]
-    return nn.Sequential(*layers)
 
 
 class BuggedActor(nn.Module):
