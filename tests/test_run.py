@@ -410,3 +410,21 @@ def test_real_ppo_run_and_resume_through_the_command_line(tmp_path):
         rows = [line.split("\t") for line in f.read().splitlines()]
     epoch_column = rows[0].index("Epoch")
     assert [int(float(row[epoch_column])) for row in rows[1:]] == [0, 1]
+
+
+def test_two_process_ppo_run_resumes_with_both_processes(tmp_path):
+    """--cpu 2 for one epoch, then --resume to two: the resumed run is again two processes, same folder."""
+    data = str(tmp_path / "data")
+    assert run.main(["ppo", "--env", "CartPole-v1", "--exp_name", "pair", "--epochs", "1", "--steps_per_epoch",
+                     "400", "--hid", "[8]", "--train_pi_iters", "2", "--train_v_iters", "2", "--cpu", "2",
+                     "--data_dir", data]) == 0
+    run_dir = osp.join(data, "pair", "pair_s0")
+    with open(osp.join(run_dir, "launch.json")) as f:
+        assert json.load(f)["num_cpu"] == 2
+    assert run.main(["--resume", run_dir, "--epochs", "2"]) == 0
+    with open(osp.join(run_dir, "progress.txt")) as f:
+        rows = [line.split("\t") for line in f.read().splitlines()]
+    header = rows[0]
+    assert [int(float(row[header.index("Epoch")])) for row in rows[1:]] == [0, 1]
+    # Both epochs count the steps of both processes (2 x 200 each), so the second resumed with two as well.
+    assert [int(float(row[header.index("TotalEnvInteracts")])) for row in rows[1:]] == [400, 800]
