@@ -166,22 +166,20 @@ def make_envs(env_fn, seed, algo_name):
     return env, test_env
 
 
-def polyak_update(net, net_targ, polyak):
+def polyak_update(params, targ_params, polyak):
     """Move the target parameters towards the main ones, in place: ``p_targ <- polyak * p_targ + (1-polyak) * p``.
 
     Args:
-        net, net_targ: two modules with the same architecture, or two lists of parameters in matching order
-            (pass lists built once, e.g. only the Q-functions' parameters, to skip walking the modules on
-            every call).
+        params, targ_params (lists of tensors): main and target parameters in matching order, built once
+            by the caller (e.g. ``list(ac.parameters())``, or only the Q-functions' parameters), so that no
+            update walks the module tree.
         polyak (float): between 0 and 1; how much of the old target value is kept.
 
     Why it is written this way (faster, same maths): ``torch._foreach_lerp_`` updates every tensor of the
     list in one call, ``p_targ + (1 - polyak) * (p - p_targ)``, which is the same convex combination as
     ``polyak * p_targ + (1 - polyak) * p``. A Python loop over the parameters would launch two small kernels
-    per tensor and walk the module tree each time: about 5x slower for SAC's networks.
+    per tensor: about 5x slower for SAC's networks.
     """
-    params = list(net.parameters()) if isinstance(net, torch.nn.Module) else net
-    targ_params = list(net_targ.parameters()) if isinstance(net_targ, torch.nn.Module) else net_targ
     with torch.no_grad():
         torch._foreach_lerp_(targ_params, params, 1 - polyak)
 

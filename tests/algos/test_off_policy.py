@@ -185,15 +185,15 @@ def test_diagnostic_array_is_a_detached_copy():
     assert arr.tolist() == [2.0, 4.0, 6.0]
 
 
-def test_polyak_update_on_modules_and_on_parameter_lists():
+def test_polyak_update_on_whole_and_partial_parameter_lists():
     torch.manual_seed(0)
     net, net_targ = torch.nn.Linear(3, 2), torch.nn.Linear(3, 2)
     before = [p.detach().clone() for p in net_targ.parameters()]
     expected = [0.9 * t + 0.1 * p.detach() for p, t in zip(net.parameters(), before)]
-    off_policy.polyak_update(net, net_targ, polyak=0.9)
+    off_policy.polyak_update(list(net.parameters()), list(net_targ.parameters()), polyak=0.9)
     for p_targ, e in zip(net_targ.parameters(), expected):
         torch.testing.assert_close(p_targ.detach(), e)
-    # The same with lists, which may hold only part of the parameters: the others must not move.
+    # Lists may hold only part of the parameters: the others must not move.
     bias_before = net_targ.bias.detach().clone()
     expected_weight = 0.5 * net_targ.weight.detach() + 0.5 * net.weight.detach()
     off_policy.polyak_update([net.weight], [net_targ.weight], polyak=0.5)
