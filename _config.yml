@@ -62,7 +62,15 @@ repository:
   path_to_book: ""
   branch: main
 
+# One BibTeX file for the whole book: the key papers page lists it, chapters cite from it with
+# {footcite} + {footbibliography} (a page's own references at its end).
+bibtex_bibfiles:
+  - book/references.bib
+
 sphinx:
+  # sphinx-proof gives the algorithm boxes (prf:algorithm) and the lemma/proof blocks (prf:lemma, prf:proof).
+  extra_extensions:
+    - sphinx_proof
   # Merge the `config` below into what Jupyter Book generates instead of replacing whole settings
   # (html_theme_options in particular).
   recursive_update: true
@@ -74,6 +82,20 @@ sphinx:
     # Serve MathJax 3 from the build itself (copied from the npm package by scripts/book/fetch_mathjax.sh):
     # the default CDN cannot be reached in CI. Relative to _static/.
     mathjax_path: mathjax/tex-chtml.js
+    # The notation of the course, defined once for every page (Spinning Up's macros), and the cancel package.
+    mathjax3_config:
+      loader:
+        load: ["[tex]/cancel"]
+      tex:
+        packages: {"[+]": ["cancel"]}
+        macros:
+          E: "{\\mathrm{E}}"
+          underE: ["\\underset{\\begin{subarray}{c}#1\\end{subarray}}{\\mathrm{E}}\\left[ #2 \\right]", 2]
+          Var: "{\\mathrm{Var}}"
+          KL: "{D_{\\mathrm{KL}}}"
+          argmax: "\\mathop{\\mathrm{arg\\,max}}"
+          argmin: "\\mathop{\\mathrm{arg\\,min}}"
+          clip: "\\operatorname{clip}"
     html_static_path:
       - book/_static
       - book/_vendor/static

@@ -1,0 +1,181 @@
+"""Helpers for the course's pages: the page's language, Chinese-capable plots, and training runs that
+are kept and reused.
+
+Every chapter exists in English (``book/en``) and Chinese (``book/zh``) with byte-identical code cells,
+and is also a notebook (``notebooks/en``, ``notebooks/zh``). A page learns its language from the folder it
+runs in, so the same code draws English labels on the English page and Chinese labels on the Chinese one::
+
+    from spinup_lite.book import tr
+    plt.xlabel(tr("environment steps", "环境步数"))
+
+Training in a page goes through :func:`train_once`: the first execution trains and keeps the run folder
+under ``data/book/NAME`` at the root of the course; any later execution of the same call, with the same
+code of ``spinup_lite``, reuses that folder and prints the same training log again. The English and the
+Chinese page (and the notebook test and the book build, which execute every page once each) therefore
+share one training run instead of repeating it four times, while everything a cell prints or draws still
+comes from that run.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import hashlib
+import io
+import json
+import os
+import shutil
+import sys
+from pathlib import Path
+from typing import Callable
+
+LANGUAGES = ("en", "zh")
+CJK_FONT = "Noto Sans CJK SC"  # Debian's fonts-noto-cjk; scripts/system_deps.sh installs it
+PACKAGE_DIR = Path(__file__).resolve().parent
+
+
+def language() -> str:
+    """``'en'`` or ``'zh'``: ``SPINUP_LITE_LANG`` if set, else the name of the folder the page runs in
+    (``book/zh`` or ``notebooks/zh`` give ``'zh'``); English anywhere else."""
+    chosen = os.environ.get("SPINUP_LITE_LANG", "").strip().lower() or Path.cwd().name
+    return chosen if chosen in LANGUAGES else "en"
+
+
+def tr(en: str, zh: str) -> str:
+    """The text for the page's language: ``tr("return", "回报")``."""
+    return zh if language() == "zh" else en
+
+
+def use_cjk_font() -> None:
+    """Let matplotlib draw Chinese text: Latin glyphs from DejaVu Sans, CJK glyphs from Noto Sans CJK.
+
+    The one place where the course sets plot fonts. matplotlib (3.6+) falls back glyph by glyph along
+    ``font.sans-serif``; without a CJK font installed it warns "Glyph ... missing" and draws boxes.
+    """
+    import matplotlib
+
+    families = list(matplotlib.rcParams["font.sans-serif"])
+    for name in (CJK_FONT, "DejaVu Sans"):
+        if name in families:
+            families.remove(name)
+    matplotlib.rcParams["font.sans-serif"] = ["DejaVu Sans", CJK_FONT, *families]
+    matplotlib.rcParams["font.family"] = "sans-serif"
+    matplotlib.rcParams["axes.unicode_minus"] = False  # the CJK font has no U+2212 minus sign
+
+
+def course_root() -> Path | None:
+    """The root of the course repository above the current folder (it holds ``_toc.yml`` and
+    ``spinup_lite/``), or None when the pages run elsewhere."""
+    for folder in (Path.cwd(), *Path.cwd().parents):
+        if (folder / "_toc.yml").is_file() and (folder / "spinup_lite").is_dir():
+            return folder
+    return None
+
+
+def book_data(name: str) -> Path:
+    """The committed data folder ``book/data/NAME``, found from wherever a page runs."""
+    root = course_root()
+    folder = root / "book" / "data" / name if root else None
+    if folder is None or not folder.is_dir():
+        raise FileNotFoundError(f"book/data/{name} not found: run the page from inside the course repository")
+    return folder
+
+
+def _package_fingerprint() -> str:
+    """A hash of every source file of spinup_lite: a run made by older code is never reused."""
+    digest = hashlib.sha256()
+    for path in sorted(PACKAGE_DIR.rglob("*.py")):
+        digest.update(str(path.relative_to(PACKAGE_DIR)).encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+def _runs_dir() -> Path:
+    override = os.environ.get("SPINUP_LITE_BOOK_RUNS")
+    if override:
+        return Path(override)
+    root = course_root()
+    return (root / "data" / "book") if root else Path.cwd() / "data" / "book"
+
+
+class _Tee(io.TextIOBase):
+    """Writes to several streams at once (the cell's output and the saved log)."""
+
+    def __init__(self, *streams):
+        self.streams = streams
+
+    def write(self, text):
+        for stream in self.streams:
+            stream.write(text)
+        return len(text)
+
+    def flush(self):
+        for stream in self.streams:
+            stream.flush()
+
+
+def train_once(name: str, train: Callable, env_id: str, quiet: bool = False, **kwargs) -> Path:
+    """Run ``train(lambda: gym.make(env_id), logger_kwargs=..., **kwargs)`` once and return its run folder.
+
+    Args:
+        name: the run's folder name under ``data/book/`` (unique per page and run).
+        train: a training function of ``spinup_lite`` (``ppo``, ``sac``, ...).
+        env_id: a Gymnasium id, e.g. ``"CartPole-v1"``.
+        quiet: do not print the training log (it is still saved as ``stdout.txt`` in the run folder).
+        **kwargs: the training function's arguments (``epochs``, ``seed``, ``ac_kwargs``, ...).
+
+    The run is reused when a finished run of the same call (same function, environment and arguments)
+    made by the same code of ``spinup_lite`` is there already; otherwise it trains from scratch. Two
+    processes asking for the same run at once (the en and zh notebooks) train it once: the second waits.
+    """
+    import gymnasium as gym
+
+    call = {"train": f"{train.__module__}.{train.__qualname__}", "env_id": env_id,
+            "kwargs": {key: repr(value) for key, value in sorted(kwargs.items())},
+            "code": _package_fingerprint()}
+    key = hashlib.sha256(json.dumps(call, sort_keys=True).encode()).hexdigest()
+    run_dir = _runs_dir() / name
+    run_dir.parent.mkdir(parents=True, exist_ok=True)
+    done_file, log_file = run_dir / "train_once.json", run_dir / "stdout.txt"
+    with open(run_dir.parent / f".{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
+        finished = done_file.is_file() and json.loads(done_file.read_text()).get("key") == key
+        if finished:
+            if not quiet:
+                sys.stdout.write(log_file.read_text(encoding="utf-8"))
+            return run_dir
+        shutil.rmtree(run_dir, ignore_errors=True)
+        run_dir.mkdir(parents=True)
+        with open(log_file, "w", encoding="utf-8") as log:
+            out = log if quiet else _Tee(sys.stdout, log)
+            with contextlib.redirect_stdout(out):
+                train(lambda: gym.make(env_id),
+                      logger_kwargs=dict(output_dir=str(run_dir), exp_name=name), **kwargs)
+        done_file.write_text(json.dumps({"key": key, **call}, indent=1))
+    return run_dir
+
+
+def record_gif(run_dir: Path | str, max_ep_len: int = 200, seed: int = 0, deterministic: bool = True,
+               file_name: str = "agent.gif"):
+    """Record one episode of the policy saved in ``run_dir`` as ``run_dir/file_name`` (kept, like the
+    run) and return it as an image to show in the page, with the episode's return and length."""
+    from IPython.display import Image
+
+    from .utils.test_policy import load_policy, prepare_mujoco_offscreen, read_env_description, run_policy
+
+    run_dir = Path(run_dir)
+    gif, summary = run_dir / file_name, run_dir / (file_name + ".json")
+    if not (gif.is_file() and summary.is_file()):
+        with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+            prepare_mujoco_offscreen(read_env_description(str(run_dir))["id"])
+            env, get_action = load_policy(str(run_dir), deterministic=deterministic, render_mode="rgb_array")
+            returns, lengths = run_policy(env, get_action, max_ep_len=max_ep_len, num_episodes=1,
+                                          render=False, video=str(gif), seed=seed,
+                                          output_dir=str(run_dir / "gif_test"))
+        env.close()
+        summary.write_text(json.dumps({"return": float(returns[0]), "length": int(lengths[0])}))
+    episode = json.loads(summary.read_text())
+    return Image(filename=str(gif)), episode["return"], episode["length"]
+
+
+use_cjk_font()
