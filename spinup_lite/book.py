@@ -47,19 +47,27 @@ def tr(en: str, zh: str) -> str:
 
 
 def use_cjk_font() -> None:
-    """Let matplotlib draw Chinese text: Latin glyphs from DejaVu Sans, CJK glyphs from Noto Sans CJK.
+    """Let matplotlib draw Chinese text: Latin glyphs from DejaVu Sans, CJK glyphs from Noto Sans CJK SC.
 
     The one place where the course sets plot fonts. matplotlib (3.6+) falls back glyph by glyph along
     ``font.sans-serif``; without a CJK font installed it warns "Glyph ... missing" and draws boxes.
     """
     import matplotlib
+    from matplotlib import font_manager
 
+    if not any(font.name == CJK_FONT for font in font_manager.fontManager.ttflist):
+        # matplotlib's font list was cached before the font was installed: add it from the system's fonts.
+        for path in font_manager.findSystemFonts():
+            if "NotoSansCJK" in Path(path).name:
+                font_manager.fontManager.addfont(path)
     families = list(matplotlib.rcParams["font.sans-serif"])
     for name in (CJK_FONT, "DejaVu Sans"):
         if name in families:
             families.remove(name)
     matplotlib.rcParams["font.sans-serif"] = ["DejaVu Sans", CJK_FONT, *families]
-    matplotlib.rcParams["font.family"] = "sans-serif"
+    # Glyph fallback walks font.family itself, so name both fonts there (a generic "sans-serif" would
+    # resolve to DejaVu Sans alone).
+    matplotlib.rcParams["font.family"] = ["DejaVu Sans", CJK_FONT]
     matplotlib.rcParams["axes.unicode_minus"] = False  # the CJK font has no U+2212 minus sign
 
 
