@@ -69,8 +69,11 @@ bibtex_bibfiles:
 
 sphinx:
   # sphinx-proof gives the algorithm boxes (prf:algorithm) and the lemma/proof blocks (prf:lemma, prf:proof).
+  # autodoc + napoleon render the English reference of each training function from its docstring.
   extra_extensions:
     - sphinx_proof
+    - sphinx.ext.autodoc
+    - sphinx.ext.napoleon
   # Merge the `config` below into what Jupyter Book generates instead of replacing whole settings
   # (html_theme_options in particular).
   recursive_update: true
