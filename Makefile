@@ -4,6 +4,7 @@
 #   make setup           create .venv and install everything (re-runs only when requirements change)
 #   make test            everything CI checks: tests, notebooks, book build, browser check
 #   make book            fetch MathJax, execute every chapter, build the site into _build/html/
+#   make lab             open the chapters as notebooks in JupyterLab (notebooks/en, notebooks/zh)
 #   make notebooks       regenerate notebooks/en/*.ipynb and notebooks/zh/*.ipynb from book/ (no outputs)
 #   make browser-check   open the built site in headless Chromium and check it (run `make book` first)
 #
@@ -17,7 +18,7 @@ PYTHON ?= python3
 # starts: `setup` creates it).
 export PATH := $(abspath $(VENV))/bin:$(PATH)
 
-.PHONY: setup test book notebooks browser-check book-clean
+.PHONY: setup test book lab notebooks browser-check book-clean
 
 setup: $(VENV)/.setup-done
 
@@ -34,6 +35,11 @@ test: setup
 
 book: setup
 	scripts/book/build.sh
+
+# Each notebook runs with its own folder (notebooks/en or notebooks/zh) as the working directory, which is
+# also how a page knows its language. MUJOCO_GL=egl lets MuJoCo render offscreen for the agent videos.
+lab: setup
+	MUJOCO_GL=$${MUJOCO_GL:-egl} jupyter lab --notebook-dir=notebooks
 
 notebooks:
 	python scripts/book/make_notebooks.py

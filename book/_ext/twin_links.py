@@ -12,6 +12,7 @@ For every page under ``book/en/`` or ``book/zh/`` this extension
   ``language``), which helps screen readers, fonts and search engines;
 * hides the "previous" / "next" buttons where they would cross from one language into the other (the
   table of contents lists all English chapters, then all Chinese ones);
+* adds a script that hides the other language's parts of the sidebar on every language page;
 * warns when a page has no twin. The book is built with ``-W``, so a missing translation fails the build.
 
 Pages outside the two language folders (the landing page, the terminology table) get no banner.
@@ -118,4 +119,6 @@ def setup(app: Sphinx) -> dict:
     app.connect("env-check-consistency", warn_about_missing_twins)
     app.connect("html-page-context", add_twin_link)
     app.add_css_file("twin-links.css")
+    # The sidebar of a language page lists only that language's chapters (book/_static/language-sidebar.js).
+    app.add_js_file("language-sidebar.js")
     return {"version": "1.0", "parallel_read_safe": True, "parallel_write_safe": True}

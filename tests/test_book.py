@@ -1,0 +1,80 @@
+"""spinup_lite.book: the page's language, and train_once reusing a page's training run."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from spinup_lite import book
+
+CALLS = []
+
+
+def fake_train(env_fn, logger_kwargs, epochs=1, seed=0):
+    """Stands in for a training function: records the call, prints a log line, writes progress.txt."""
+    env = env_fn()
+    CALLS.append((env.spec.id, epochs, seed))
+    env.close()
+    print(f"training {epochs} epochs, seed {seed}")
+    Path(logger_kwargs["output_dir"], "progress.txt").write_text("Epoch\n0\n")
+
+
+@pytest.fixture
+def runs(tmp_path, monkeypatch):
+    monkeypatch.setenv("SPINUP_LITE_BOOK_RUNS", str(tmp_path / "runs"))
+    CALLS.clear()
+    return tmp_path / "runs"
+
+
+@pytest.mark.parametrize("folder, expected", [("zh", "zh"), ("en", "en"), ("elsewhere", "en")])
+def test_language_comes_from_the_folder_the_page_runs_in(tmp_path, monkeypatch, folder, expected):
+    monkeypatch.delenv("SPINUP_LITE_LANG", raising=False)
+    (tmp_path / folder).mkdir()
+    monkeypatch.chdir(tmp_path / folder)
+    assert book.language() == expected
+    assert book.tr("return", "回报") == ("回报" if expected == "zh" else "return")
+
+
+def test_language_can_be_chosen_by_environment_variable(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("SPINUP_LITE_LANG", "zh")
+    assert book.tr("return", "回报") == "回报"
+
+
+def test_train_once_trains_then_reuses_the_run_and_replays_its_log(runs, capsys):
+    first = book.train_once("page_run", fake_train, "CartPole-v1", epochs=2, seed=3)
+    assert first == runs / "page_run" and (first / "progress.txt").is_file()
+    assert CALLS == [("CartPole-v1", 2, 3)]
+    assert capsys.readouterr().out == "training 2 epochs, seed 3\n"
+
+    again = book.train_once("page_run", fake_train, "CartPole-v1", epochs=2, seed=3)
+    assert again == first and len(CALLS) == 1, "the same call must reuse the finished run"
+    assert capsys.readouterr().out == "training 2 epochs, seed 3\n", "a reused run prints the same log"
+    assert json.loads((first / "train_once.json").read_text())["env_id"] == "CartPole-v1"
+
+
+def test_train_once_retrains_when_the_call_changes_or_the_run_is_unfinished(runs, capsys):
+    book.train_once("page_run", fake_train, "CartPole-v1", quiet=True, epochs=1)
+    book.train_once("page_run", fake_train, "CartPole-v1", quiet=True, epochs=2)
+    assert [epochs for _, epochs, _ in CALLS] == [1, 2]
+    (runs / "page_run" / "train_once.json").unlink()  # as if the process had died while training
+    book.train_once("page_run", fake_train, "CartPole-v1", quiet=True, epochs=2)
+    assert len(CALLS) == 3
+    assert capsys.readouterr().out == "", "quiet=True prints nothing"
+    assert (runs / "page_run" / "stdout.txt").read_text() == "training 2 epochs, seed 0\n"
+
+
+def test_train_once_key_includes_the_package_code(runs, monkeypatch):
+    book.train_once("page_run", fake_train, "CartPole-v1", quiet=True)
+    monkeypatch.setattr(book, "_package_fingerprint", lambda: "changed code")
+    book.train_once("page_run", fake_train, "CartPole-v1", quiet=True)
+    assert len(CALLS) == 2, "a run made by other code of spinup_lite must not be reused"
+
+
+def test_book_data_finds_committed_data_from_a_page_folder(monkeypatch):
+    monkeypatch.chdir(Path(__file__).resolve().parents[1] / "book" / "zh")
+    assert book.book_data("ex2_1").is_dir()
+    with pytest.raises(FileNotFoundError, match="book/data/no_such_data"):
+        book.book_data("no_such_data")
