@@ -90,7 +90,9 @@ sphinx:
       loader:
         load: ["[tex]/cancel"]
       tex:
-        packages: {"[+]": ["cancel"]}
+        # noundefined would print an unknown macro in red instead of failing: the browser check counts
+        # MathJax errors, so an undefined macro must be one.
+        packages: {"[+]": ["cancel"], "[-]": ["noundefined"]}
         macros:
           E: "{\\mathrm{E}}"
           underE: ["\\underset{\\begin{subarray}{c}#1\\end{subarray}}{\\mathrm{E}}\\left[ #2 \\right]", 2]

@@ -9,7 +9,10 @@ Run after `make book`:  python scripts/book/browser_check.py  (or `make browser-
    chromedriver (the W3C WebDriver protocol, spoken here with urllib, so no extra Python package), and for
    every chapter in book/en and book/zh check that
    - the page title and the <h1> match the chapter's first heading;
-   - every math element has been typeset by MathJax (an <mjx-container> inside, no error);
+   - every math element has been typeset by MathJax (an <mjx-container> inside, no error: an undefined
+     macro is an error too, since _config.yml drops MathJax's noundefined package);
+   - the sidebar shows this language's chapters and none of the other language's;
+   - an algorithm page (vpg ... sac) shows math, a pseudocode box, a plot and a GIF of the agent;
    - every image produced by a notebook cell has loaded, and twins show the same number of them;
    - the .ipynb download link works and code cells have copy buttons;
    - the page fetched nothing from another host;
@@ -40,6 +43,8 @@ from urllib.parse import unquote, urljoin, urlsplit
 REPO_ROOT = Path(__file__).resolve().parents[2]
 SITE = REPO_ROOT / "_build" / "html"
 LANGUAGES = {"en": {"twin": "zh", "lang": "en"}, "zh": {"twin": "en", "lang": "zh-Hans"}}
+# Each of these must show math, a pseudocode box, a plot and a GIF of the trained agent.
+ALGORITHM_PAGES = ("vpg", "trpo", "ppo", "ddpg", "td3", "sac")
 
 CHROMIUM_ARGS = [
     "--headless",
@@ -230,6 +235,12 @@ return {
   codeBlocks: document.querySelectorAll('article div.highlight').length,
   notebookLink: (document.querySelector('a[href$=".ipynb"]') || {}).href || null,
   twinLink: (document.querySelector('.twin-language-link a') || {}).href || null,
+  algorithmBoxes: document.querySelectorAll('article div.proof.algorithm').length,
+  gifs: outputImages.filter(img => /\.gif$/i.test(img.src) || img.src.startsWith('data:image/gif')).length,
+  // Sidebar links a reader can see, by the language folder they lead to (hidden ones have no offsetParent).
+  sidebarLanguages: Array.from(document.querySelectorAll('.bd-sidebar-primary a[href]'))
+                      .filter(a => a.offsetParent !== null)
+                      .map(a => (/\/book\/(en|zh)\//.exec(a.href) || [null, 'shared'])[1]),
   foreignRequests: performance.getEntriesByType('resource').map(e => e.name)
                      .filter(name => !name.startsWith(ownOrigin) && !name.startsWith('data:')),
 };
@@ -265,6 +276,14 @@ def check_page(driver: WebDriver, base_url: str, language: str, name: str, timeo
            f"{state['copyButtons']} copy buttons for {state['codeBlocks']} code blocks")
     expect(not state["foreignRequests"], f"fetched from other hosts: {state['foreignRequests']}")
     expect(state["twinLink"] is not None, "no language link (.twin-language-link a)")
+    other = LANGUAGES[language]["twin"]
+    expect(language in state["sidebarLanguages"], "the sidebar shows none of this language's chapters")
+    expect(other not in state["sidebarLanguages"], f"the sidebar also lists {other} chapters")
+    if name in ALGORITHM_PAGES:
+        expect(state["math"] > 0, "an algorithm page without rendered math")
+        expect(state["algorithmBoxes"] > 0, "no pseudocode box (prf:algorithm)")
+        expect(state["images"] > state["gifs"], "no plot")
+        expect(state["gifs"] > 0, "no GIF of the trained agent")
     expect(state["notebookLink"] is not None, "no .ipynb download link")
     with urllib.request.urlopen(state["notebookLink"], timeout=30) as response:
         notebook = json.loads(response.read().decode("utf-8"))
@@ -363,8 +382,9 @@ def browser_checks(site: Path, timeout: float) -> list[str]:
                     states[language, name] = check_page(driver, base_url, language, name, timeout)
                     check_twin_link(driver, base_url, language, name, timeout)
                     state = states[language, name]
-                    print(f"ok   book/{language}/{name}.html: math {state['math']}, plots {state['images']}, "
-                          f"copy buttons {state['copyButtons']}, language link works")
+                    print(f"ok   book/{language}/{name}.html: math {state['math']}, images {state['images']} "
+                          f"(GIFs {state['gifs']}), algorithm boxes {state['algorithmBoxes']}, "
+                          f"copy buttons {state['copyButtons']}, sidebar in its language, language link works")
                 except CheckFailed as failure:
                     problems.append(str(failure))
                     print(f"FAIL {failure}")
