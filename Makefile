@@ -8,7 +8,8 @@
 #   make notebooks       regenerate notebooks/en/*.ipynb and notebooks/zh/*.ipynb from book/ (no outputs)
 #   make browser-check   open the built site in headless Chromium and check it (run `make book` first)
 #
-# With CI=true the build executes every notebook from scratch instead of using the execution cache.
+# The build executes every cell each time; the pages' training runs are kept in data/book/ and reused
+# while spinup_lite's code is unchanged (spinup_lite.book.train_once).
 
 VENV ?= .venv
 
@@ -47,6 +48,6 @@ notebooks:
 browser-check:
 	python scripts/book/browser_check.py
 
-# Remove the built site and the execution cache (MathJax in book/_vendor/ is kept).
+# Remove the built site and the pages' kept training runs (MathJax in book/_vendor/ is kept).
 book-clean:
-	rm -rf _build
+	rm -rf _build data/book

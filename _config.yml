@@ -21,9 +21,10 @@ exclude_patterns:
   - "**.ipynb_checkpoints"
 
 execute:
-  # Locally: re-run a page only when its code changed (the cache lives in _build/.jupyter_cache).
-  # In CI (CI=true) book/_ext/ci_execution.py switches this to "force": every cell runs from scratch.
-  execute_notebooks: cache
+  # Every build runs every cell. jupyter-cache keys on code, and the en and zh twins have identical code,
+  # so it would serve the Chinese page the English outputs (English plot labels). What is expensive, a
+  # page's training run, is made once and reused by spinup_lite.book.train_once instead (DESIGN.md).
+  execute_notebooks: force
   timeout: 120
   allow_errors: false
   raise_on_error: true   # any cell error stops the build (on top of -W turning warnings into errors)
@@ -79,7 +80,6 @@ sphinx:
   recursive_update: true
   local_extensions:
     twin_links: book/_ext
-    ci_execution: book/_ext
     notebook_download: book/_ext
   config:
     # Serve MathJax 3 from the build itself (copied from the npm package by scripts/book/fetch_mathjax.sh):

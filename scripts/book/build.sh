@@ -2,8 +2,8 @@
 # Build the course website: fetch MathJax, execute every chapter, render HTML into _build/html/.
 #
 # Fails on any Sphinx warning (-W), any unresolved reference (-n) and any error in a code cell
-# (execute.raise_on_error in _config.yml). Locally, chapters whose code did not change come from the
-# execution cache; with CI=true, book/_ext/ci_execution.py runs every notebook from scratch.
+# (execute.raise_on_error in _config.yml). Every cell runs; a page's training run is reused from
+# data/book/ when the same code made it before (spinup_lite.book.train_once).
 #
 # Usage: scripts/book/build.sh   (with the virtual environment active, or via `make book`)
 set -euo pipefail

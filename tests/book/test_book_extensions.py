@@ -12,7 +12,6 @@ REPO_ROOT = Path(__file__).resolve().parents[2]
 EXTENSIONS = REPO_ROOT / "book" / "_ext"
 sys.path.insert(0, str(EXTENSIONS))
 
-import ci_execution  # noqa: E402
 import twin_links  # noqa: E402
 
 
@@ -93,13 +92,3 @@ def test_previous_next_links_stay_within_one_language(tmp_path):
     assert 'href="b.html"' in (output / "book/en/a.html").read_text(encoding="utf-8")
 
 
-class FakeConfig:
-    nb_execution_mode = "cache"
-
-
-@pytest.mark.parametrize("value, forced", [("true", True), ("TRUE", True), ("1", True), ("", False), ("false", False)])
-def test_ci_forces_execution(monkeypatch, value, forced):
-    monkeypatch.setenv("CI", value)
-    config = FakeConfig()
-    ci_execution.force_execution_in_ci(app=None, config=config)
-    assert config.nb_execution_mode == ("force" if forced else "cache")
