@@ -82,6 +82,11 @@ sphinx:
     twin_links: book/_ext
     notebook_download: book/_ext
   config:
+    # {footcite} makes footnote references that myst-parser does not see defined in the Markdown; it would
+    # warn on every citation (undefined keys are still reported, by sphinxcontrib-bibtex). Without the
+    # transition setting a page ending in its bibliography ends in a transition, which docutils rejects.
+    suppress_warnings: ["myst.footnote"]
+    myst_footnote_transition: false
     # Serve MathJax 3 from the build itself (copied from the npm package by scripts/book/fetch_mathjax.sh):
     # the default CDN cannot be reached in CI. Relative to _static/.
     mathjax_path: mathjax/tex-chtml.js
