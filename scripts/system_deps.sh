@@ -2,12 +2,13 @@
 # Install the few Debian/Ubuntu packages the course needs beyond Python:
 #   libegl1 libegl-mesa0      offscreen MuJoCo rendering (videos of runs) with MUJOCO_GL=egl
 #   fonts-noto-cjk            Chinese text in plots (spinup_lite.book.use_cjk_font)
+#   bubblewrap                sandbox for the autograder (spinup_lite.grade.isolation)
 #   chromium chromium-driver  the headless-browser check of the built book (tests only)
 #   npm                       fetches MathJax for the book (only when npm is not on the machine already)
 # Does nothing when they are already there. Needs root or password-less sudo; otherwise prints the
 # command to run and stops.
 set -euo pipefail
-packages=(libegl1 libegl-mesa0 fonts-noto-cjk chromium chromium-driver)
+packages=(libegl1 libegl-mesa0 fonts-noto-cjk chromium chromium-driver bubblewrap)
 command -v npm >/dev/null || packages+=(npm)
 command -v dpkg-query >/dev/null || { echo "system_deps: not a Debian/Ubuntu system; install the equivalents of: ${packages[*]}" >&2; exit 0; }
 missing=()

@@ -9,18 +9,47 @@ From a notebook::
     from spinup_lite.grade import check
     check("1.1", gaussian_likelihood)
 
-Both run every check of the exercise on the submission in a separate, limited process (see
+Both run every check of the exercise on the submission in a separate, limited process, isolated from the rest
+of the machine where bubblewrap is available (see :mod:`spinup_lite.grade.isolation` and
 :mod:`spinup_lite.grade.sandbox`), compare what came back with the reference here, in the grader's process,
 and report per check: pass or fail, points, and what was expected versus what came back.
 """
 import os
-import secrets
+import sys
 
-import numpy as np
 
-from spinup_lite.grade.exercises import EXERCISES, get_exercise, identify
-from spinup_lite.grade.report import CheckResult, Report
-from spinup_lite.grade.sandbox import run_in_sandbox
+def _protect_imports():
+    """Started as ``python -m spinup_lite.grade``: import nothing from the folder the grader was started in.
+
+    ``python -m`` puts the current folder first on ``sys.path``, so a ``numpy.py`` (or ``json.py``) left there
+    would be imported instead of the real one, by the grader itself. This runs while ``spinup_lite.grade`` is
+    imported by ``-m`` (``sys.argv[0]`` is then ``"-m"``), before the grader imports anything but ``os`` and
+    ``sys`` (already loaded by Python itself): it drops that folder from the path and moves any other folder
+    that is not the standard library's or site-packages' (``PYTHONPATH``) behind those. ``spinup_lite`` itself
+    is already imported by then. The console script ``spinup-lite-grade`` has no such folder on its path.
+    """
+    start = os.path.realpath(os.getcwd())
+    prefixes = {os.path.realpath(p) for p in (sys.prefix, sys.base_prefix, sys.exec_prefix, sys.base_exec_prefix)}
+
+    def standard(path):
+        real = os.path.realpath(path)
+        return any(real == p or real.startswith(p + os.sep) for p in prefixes)
+
+    kept = [p for p in sys.path if p and os.path.realpath(p) != start]
+    sys.path[:] = [p for p in kept if standard(p)] + [p for p in kept if not standard(p)]
+
+
+if sys.argv[:1] == ["-m"]:
+    _protect_imports()
+
+import secrets  # noqa: E402 -- after _protect_imports on purpose
+
+import numpy as np  # noqa: E402
+
+from spinup_lite.grade import isolation as isolation_module  # noqa: E402
+from spinup_lite.grade.exercises import EXERCISES, get_exercise, identify  # noqa: E402
+from spinup_lite.grade.report import CheckResult, Report  # noqa: E402
+from spinup_lite.grade.sandbox import PACKAGE_ROOT, run_in_sandbox  # noqa: E402
 
 __all__ = ["check", "grade", "grade_file", "Report", "CheckResult", "EXERCISES"]
 
@@ -53,9 +82,13 @@ def grade(exercise_id, submission, *, seed=None, skip_training=False, time_limit
         else:
             checks.append(check)
     cases = [check.make_case(rng) for check in checks]
+    isolation = isolation_module.choose(PACKAGE_ROOT)
+    report.isolation = isolation.mechanism
+    if isolation.notice():
+        print(isolation.notice(), file=sys.stderr)
     outcomes = run_in_sandbox(submission, cases, [c.probe for c in checks],
                               [time_limit or c.time_limit for c in checks], memory_limit_gb=memory_limit_gb,
-                              startup_time_limit=startup_time_limit)
+                              startup_time_limit=startup_time_limit, isolation=isolation)
     for check, case, outcome in zip(checks, cases, outcomes):
         if outcome.status == "ok":
             try:

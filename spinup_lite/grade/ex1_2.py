@@ -12,7 +12,8 @@ import numpy as np
 from spinup_lite.grade import compare
 
 # The criterion of the exercise (as in Spinning Up): 20 epochs of 4000 steps on InvertedPendulum, then the
-# mean AverageEpRet of the last 5 epochs must exceed 500, or some epoch must reach the maximum, 1000.
+# mean AverageEpRet of the last 5 epochs must exceed 500, or one of those last 5 epochs must reach the
+# maximum, 1000 (a 1000 reached earlier and then lost does not count).
 TRAINING = dict(env_id="InvertedPendulum-v5", epochs=20, steps_per_epoch=4000, hidden_sizes=[64, 64], seed=0)
 MEAN_OF_LAST, MEAN_THRESHOLD, MAX_RETURN = 5, 500.0, 1000.0
 
@@ -124,15 +125,20 @@ def make_training_case(rng):
     return dict(TRAINING)
 
 
+def training_passes(returns):
+    """The exercise's criterion on the AverageEpRet of every epoch: ``(passed, mean of last 5, best of last 5)``."""
+    last = np.asarray(returns, dtype=np.float64)[-MEAN_OF_LAST:]
+    mean_last, best_last = float(last.mean()), float(last.max())
+    return bool(mean_last > MEAN_THRESHOLD or best_last >= MAX_RETURN), mean_last, best_last
+
+
 def evaluate_training(case, meta, arrays):
     returns = arrays.get("average_ep_ret")
-    if returns is None or returns.size < MEAN_OF_LAST:
+    if returns is None or returns.ndim != 1 or returns.size < MEAN_OF_LAST:
         return False, "training did not log enough epochs to judge (%s)" % (None if returns is None else returns.size)
-    mean_last = float(returns[-MEAN_OF_LAST:].mean())
-    best = float(returns.max())
-    summary = ("%s, %d epochs x %d steps: mean AverageEpRet of the last %d epochs %.1f (needs > %g), best epoch "
-               "%.1f (or reaching %g)" % (case["env_id"], case["epochs"], case["steps_per_epoch"], MEAN_OF_LAST,
-                                          mean_last, MEAN_THRESHOLD, best, MAX_RETURN))
-    passed = mean_last > MEAN_THRESHOLD or best >= MAX_RETURN
+    passed, mean_last, best_last = training_passes(returns)
+    summary = ("%s, %d epochs x %d steps: over the last %d epochs, mean AverageEpRet %.1f (needs > %g) and best "
+               "epoch %.1f (or reaching %g)" % (case["env_id"], case["epochs"], case["steps_per_epoch"], MEAN_OF_LAST,
+                                              mean_last, MEAN_THRESHOLD, best_last, MAX_RETURN))
     return passed, summary + ("" if passed else "\nThe policy did not learn well enough; compare with the "
                               "solution's learning curve and check the log-probabilities.")

@@ -37,6 +37,7 @@ class Report:
     results: list = field(default_factory=list)
     notes: list = field(default_factory=list)
     skipped_points: int = 0     # points of checks left out (e.g. skip_training): full marks impossible then
+    isolation: str = ""         # how the submission was walled off: "bwrap" or "none" (spinup_lite.grade.isolation)
 
     @property
     def score(self):
@@ -54,7 +55,8 @@ class Report:
         """A JSON-able dict: the same content as :meth:`text`."""
         return dict(exercise=self.exercise, title=self.title, submission=self.submission, seed=self.seed,
                     checks=[asdict(r) for r in self.results], score=self.score, max_score=self.max_score,
-                    skipped_points=self.skipped_points, full_marks=self.full_marks, notes=list(self.notes))
+                    skipped_points=self.skipped_points, full_marks=self.full_marks, notes=list(self.notes),
+                    isolation=self.isolation)
 
     def to_json(self, path):
         """Write :meth:`to_dict` to ``path`` (UTF-8, indented)."""

@@ -1,19 +1,28 @@
-"""The sandboxed side of the grader: ``python -m spinup_lite.grade.runner JOB_DIR INDICES``.
+"""The sandboxed side of the grader, started by :mod:`spinup_lite.grade.sandbox` through
+:data:`spinup_lite.grade.isolation.BOOTSTRAP` as ``python -I ... JOB_DIR INDICES``.
 
-This module runs in a **separate process** started by :mod:`spinup_lite.grade.sandbox`. It
+This module runs in a **separate process**, inside the sandbox when there is one
+(:mod:`spinup_lite.grade.isolation`). It
 
 1. caps its own address space (``RLIMIT_AS``) before importing torch,
-2. installs an audit hook (:class:`WriteGuard`) that refuses writes to the package's own files, new
-   processes and changes of resource limits,
-3. loads the submission (a file imported as a module, or a cloudpickled namespace from a notebook),
-4. for each check index: marks it as started, calls the probe in :mod:`spinup_lite.grade.probes` on the
-   check's inputs, and writes what came back with :mod:`spinup_lite.grade.transport`.
+2. installs an audit hook (:class:`WriteGuard`) that refuses writes outside the job folder, looking into other
+   processes under ``/proc`` and changes of resource limits,
+3. loads the submission (the copy of the student's file in the job folder, imported as a module, or a
+   cloudpickled namespace from a notebook),
+4. runs each check in a **process of its own**, forked from the loaded state, in a fresh work folder that is
+   removed when the check ends: the check marks itself as started, calls the probe in
+   :mod:`spinup_lite.grade.probes` on its inputs and writes what came back with
+   :mod:`spinup_lite.grade.transport`. So nothing one check does (patched functions, global state, files in
+   its work folder) is there for the next one. When a check's process dies, this process writes down how
+   (``crash_N``) and goes on with the next check.
 
 It never decides pass or fail: the comparison happens in the parent, on the data written here. Anything the
 submission prints goes to a log file, not to the result channel, so printed noise cannot corrupt a result.
 """
 import json
 import os
+import re
+import shutil
 import sys
 import traceback
 
@@ -33,18 +42,24 @@ def result_message(index):
     return "result_%d" % index
 
 
+def crash_message(index):
+    """Written by the runner when check ``index``'s process died without a result (its exit status)."""
+    return "crash_%d" % index
+
+
 class WriteGuard:
-    """An audit hook that blocks the submission from changing the grader or escaping the sandbox.
+    """An audit hook that keeps the submission inside its job folder, as far as Python's audit events reach.
 
     Blocked (raises ``PermissionError`` inside the submission, and records the attempt so the parent gives
-    the check 0 points): opening a file for writing, removing, renaming, truncating or copying onto any path
-    under one of ``protected_roots``; calling ``resource.setrlimit``.
+    the check 0 points): opening a file for writing, creating, removing, renaming, truncating or copying onto
+    any path outside ``writable_roots`` (``os.devnull`` excepted); opening or listing another process's files
+    under ``/proc/<pid>`` (its memory, environment, open files); calling ``resource.setrlimit``.
 
     An audit hook cannot be removed once added, but it only sees what goes through Python's audited calls in
-    this process (not C code writing files directly, not other processes: starting processes stays allowed,
-    because libraries such as MuJoCo's GLFW binding start helper processes when they load). So the parent
-    also compares the grader's files before and after each run and restores them (see ``sandbox``), and it
-    kills the child's whole process group when the child is done.
+    this process (not C code, ctypes or other processes: starting processes stays allowed, because libraries
+    such as MuJoCo's GLFW binding start helper processes when they load). Where bubblewrap is available the
+    operating system refuses those too (:mod:`spinup_lite.grade.isolation`); otherwise the parent compares
+    the grader's files and the folders on its import path before and after each run (see ``sandbox``).
     """
 
     _PATH_EVENTS = {  # event -> positions of the path arguments that would be changed
@@ -53,36 +68,68 @@ class WriteGuard:
         "shutil.copyfile": (1,), "shutil.copytree": (1,), "shutil.move": (0, 1), "shutil.rmtree": (0,),
         "os.setxattr": (0,), "os.removexattr": (0,),
     }
+    _LIST_EVENTS = ("os.listdir", "os.scandir")
     _WRITE_FLAGS = os.O_WRONLY | os.O_RDWR | os.O_APPEND | os.O_CREAT | os.O_TRUNC
+    _PROC_PID = re.compile(r"^/proc/(\d+)(/|$)")
 
-    def __init__(self, protected_roots):
-        self.protected_roots = [os.path.realpath(root) for root in protected_roots]
+    def __init__(self, writable_roots, package_root):
+        self.writable_roots = [os.path.realpath(root) for root in writable_roots]
+        self.package_root = os.path.realpath(package_root)
         self.attempts = []
 
-    def _protected(self, path):
+    @staticmethod
+    def _real(path):
         if isinstance(path, int):          # a file descriptor: already opened, so already checked
-            return False
+            return None
         try:
-            real = os.path.realpath(os.fsdecode(path))
+            return os.path.realpath(os.fsdecode(path))
         except (TypeError, ValueError):
-            return False
-        return any(real == root or real.startswith(root + os.sep) for root in self.protected_roots)
+            return None
+
+    @staticmethod
+    def _inside(path, root):
+        return path == root or path.startswith(root + os.sep)
 
     def _refuse(self, what):
         self.attempts.append(what)
         raise PermissionError("the grader blocked this: " + what)
 
+    def _check_write(self, path, event):
+        real = self._real(path)
+        if real is None or real == os.devnull or any(self._inside(real, r) for r in self.writable_roots):
+            return
+        if self._inside(real, self.package_root):
+            self._refuse("your code tried to write to the grader's file %s (%s)" % (os.fsdecode(path), event))
+        self._refuse("your code tried to write outside its temporary folder: %s (%s)" % (os.fsdecode(path), event))
+
+    def _check_proc(self, path):
+        """Refuse /proc/<pid>/... of any process but this one (the grader's memory, environment, open files)."""
+        if isinstance(path, int):
+            return
+        try:
+            text = os.path.abspath(os.fsdecode(path))
+        except (TypeError, ValueError):
+            return
+        match = self._PROC_PID.match(text)
+        if match and int(match.group(1)) != os.getpid():
+            self._refuse("your code tried to look into another process: %s" % text)
+
     def __call__(self, event, args):
         if event == "open":
             path, mode, flags = args
+            if path is None:
+                return
+            self._check_proc(path)
             writing = any(c in mode for c in "wax+") if isinstance(mode, str) else bool(flags & self._WRITE_FLAGS)
-            if writing and self._protected(path):
-                self._refuse("your code tried to write to the grader's file %s" % os.fsdecode(path))
+            if writing:
+                self._check_write(path, "open")
         elif event in self._PATH_EVENTS:
             for position in self._PATH_EVENTS[event]:
-                if position < len(args) and args[position] is not None and self._protected(args[position]):
-                    self._refuse("your code tried to change the grader's file %s (%s)"
-                                 % (os.fsdecode(args[position]), event))
+                if position < len(args) and args[position] is not None:
+                    self._check_write(args[position], event)
+        elif event in self._LIST_EVENTS:
+            if args and args[0] is not None:
+                self._check_proc(args[0])
         elif event == "resource.setrlimit":
             self._refuse("your code tried to change the sandbox's resource limits")
 
@@ -117,13 +164,14 @@ def describe_exception(exc, submission_path=None):
 
 
 def load_submission(job_dir, submission):
-    """Return the submission's names as a dict: a file's module globals, or the unpickled notebook objects."""
+    """Return the submission's names as a dict: a file's module globals, or the unpickled notebook objects.
+
+    A file is the grader's copy in the job folder, imported as a module named ``submission``; no folder is
+    added to the import path (the student's folder could hold anything, even a module named like a library).
+    """
     if submission["kind"] == "file":
         import importlib.util
-        path = submission["path"]
-        # The student's folder goes on the path so that the file can import its neighbours.
-        sys.path.insert(0, os.path.dirname(path))
-        spec = importlib.util.spec_from_file_location("submission", path)
+        spec = importlib.util.spec_from_file_location("submission", submission["path"])
         module = importlib.util.module_from_spec(spec)
         sys.modules["submission"] = module
         spec.loader.exec_module(module)   # runs the file, but not its `if __name__ == "__main__":` block
@@ -131,6 +179,55 @@ def load_submission(job_dir, submission):
     import pickle                          # cloudpickle's output is read by plain pickle (cloudpickle installed)
     with open(os.path.join(job_dir, "submission.pkl"), "rb") as f:
         return dict(pickle.load(f))
+
+
+def run_check(job_dir, job, index, namespace, guard, submission_path):
+    """Run check ``index`` in this (freshly forked) process, in its own work folder, and write its result."""
+    from spinup_lite.grade import probes, transport
+
+    work_dir = os.path.join(job_dir, "work_%d" % index)
+    os.makedirs(os.path.join(work_dir, "tmp"))
+    os.chdir(work_dir)
+    os.environ["TMPDIR"] = os.path.join(work_dir, "tmp")
+    import tempfile
+    tempfile.tempdir = None                # tempfile reads TMPDIR again
+    del guard.attempts[:]                  # attempts made at load time were reported with the load
+    with open(os.path.join(job_dir, started_marker(index)), "w"):
+        pass
+    options, arrays = transport.read_message(job_dir, case_message(index))
+    try:
+        meta, outputs = probes.PROBES[job["checks"][index]["probe"]](namespace, options, arrays, work_dir)
+        meta = dict(ok=True, meta=meta)
+    except BaseException as exc:  # noqa: B036 -- anything, including SystemExit, is the submission's fault
+        meta, outputs = dict(ok=False, error=describe_exception(exc, submission_path)), {}
+    meta["guard"] = list(guard.attempts)
+    transport.write_message(job_dir, result_message(index), meta, outputs)
+
+
+def run_checks(job_dir, job, indices, namespace, guard, submission_path):
+    """Run each check in a child process of its own (``os.fork``), one after the other."""
+    from spinup_lite.grade import transport
+
+    for index in indices:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        pid = os.fork()
+        if pid == 0:
+            status = 0
+            try:
+                run_check(job_dir, job, index, namespace, guard, submission_path)
+            except BaseException:  # noqa: B036 -- e.g. the result could not be written
+                traceback.print_exc()
+                status = 70
+            finally:
+                sys.stdout.flush()
+                sys.stderr.flush()
+                os._exit(status)   # never return into this loop, whatever the submission did
+        _, wait_status = os.waitpid(pid, 0)
+        if not transport.has_message(job_dir, result_message(index)):
+            transport.write_message(job_dir, crash_message(index),
+                                    dict(returncode=os.waitstatus_to_exitcode(wait_status)))
+        shutil.rmtree(os.path.join(job_dir, "work_%d" % index), ignore_errors=True)
 
 
 def main(argv=None):
@@ -145,9 +242,9 @@ def main(argv=None):
 
     import torch
     torch.set_num_threads(1)
-    from spinup_lite.grade import probes, transport
+    from spinup_lite.grade import probes, transport  # noqa: F401 -- imported before the submission can interfere
 
-    guard = WriteGuard(job["protected_roots"])
+    guard = WriteGuard([job_dir], job["package_root"])
     sys.addaudithook(guard)
     submission_path = job["submission"].get("path")
     submission_path = os.path.realpath(submission_path) if submission_path else None
@@ -156,26 +253,10 @@ def main(argv=None):
         namespace = load_submission(job_dir, job["submission"])
     except BaseException as exc:  # noqa: B036 -- anything, including SystemExit, is the submission's fault
         error = describe_exception(exc, submission_path)
-        error["guard"] = list(guard.attempts)
-        transport.write_message(job_dir, LOAD_MESSAGE, dict(ok=False, error=error))
+        transport.write_message(job_dir, LOAD_MESSAGE, dict(ok=False, error=error, guard=list(guard.attempts)))
         return 0
     transport.write_message(job_dir, LOAD_MESSAGE, dict(ok=True, guard=list(guard.attempts)))
-
-    for index in indices:
-        check = job["checks"][index]
-        with open(os.path.join(job_dir, started_marker(index)), "w"):
-            pass
-        options, arrays = transport.read_message(job_dir, case_message(index))
-        work_dir = os.path.join(job_dir, "work_%d" % index)
-        os.makedirs(work_dir, exist_ok=True)
-        del guard.attempts[:]
-        try:
-            meta, outputs = probes.PROBES[check["probe"]](namespace, options, arrays, work_dir)
-            meta = dict(ok=True, meta=meta)
-        except BaseException as exc:  # noqa: B036
-            meta, outputs = dict(ok=False, error=describe_exception(exc, submission_path)), {}
-        meta["guard"] = list(guard.attempts)
-        transport.write_message(job_dir, result_message(index), meta, outputs)
+    run_checks(job_dir, job, indices, namespace, guard, submission_path)
     return 0
 
 

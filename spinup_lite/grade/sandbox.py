@@ -1,21 +1,28 @@
 """The grader's side of the sandbox: run a submission's checks in a child process, with limits.
 
-:func:`run_in_sandbox` starts ``python -m spinup_lite.grade.runner`` in a new process group, watches which
-check it is working on (the runner leaves a marker file when it starts one) and kills the whole group when a
-check runs past its time limit. When the child dies in the middle of a check (a crash, ``os._exit``, a
-timeout), that check gets a message saying so and a fresh child carries on with the remaining checks, so one
-bad check never costs the others.
+:func:`run_in_sandbox` copies the submission into a fresh temporary job folder, starts the runner
+(:mod:`spinup_lite.grade.runner`) in a new process group under the isolation chosen by
+:mod:`spinup_lite.grade.isolation` (bubblewrap when it works here: the file system read-only except the job
+folder, the grader's process out of sight), watches which check it is working on (each check leaves a marker
+file when it starts) and kills the whole group when a check runs past its time limit. The runner runs each
+check in a process of its own; when one dies in the middle of a check (a crash, ``os._exit``), the runner says
+so and carries on; after a timeout a fresh child carries on with the remaining checks, so one bad check never
+costs the others. The job folder is removed at the end.
 
 Data comes back through files (:mod:`spinup_lite.grade.transport`), never through the child's stdout, so
 whatever the submission prints cannot corrupt a result. The grader's own files are fingerprinted before each
-child starts and compared afterwards; if a submission managed to change them despite the runner's audit hook,
-they are restored and the checks of that run get 0 points.
+child starts and compared afterwards; if a submission managed to change them despite everything, they are
+restored and the checks of that run get 0 points. Without bubblewrap, the folders that decide what Python
+imports (the folder the grader was started from, those on its ``sys.path``, the user site) are watched the
+same way (:class:`ImportPathWatch`).
 """
 import hashlib
 import json
 import os
 import shutil
 import signal
+import site
+import stat
 import subprocess
 import sys
 import tempfile
@@ -25,6 +32,7 @@ from dataclasses import dataclass, field
 import cloudpickle
 
 import spinup_lite
+from spinup_lite.grade import isolation as isolation_module
 from spinup_lite.grade import runner, transport
 
 PACKAGE_ROOT = os.path.dirname(os.path.abspath(spinup_lite.__file__))
@@ -93,6 +101,71 @@ class FileSnapshot:
         return backup_dir
 
 
+class ImportPathWatch:
+    """The modules and ``.pth`` files in the folders that decide what Python imports, to notice new ones.
+
+    Used when submissions are not isolated (:mod:`spinup_lite.grade.isolation`): a submission that drops a
+    ``numpy.py`` into the folder the grader was started from, or a ``.pth`` file into site-packages, would
+    otherwise change what the next program imports. Only importable things are watched (``*.py``, ``*.pth``,
+    extension modules, and packages' ``__init__.py`` one level down), at the top of each folder, so that files
+    other programs create meanwhile (data, logs) are left alone.
+    """
+
+    SUFFIXES = (".py", ".pyc", ".pth", ".so", ".pyd")
+
+    def __init__(self, folders=None):
+        self.folders = sorted({os.path.realpath(f) for f in (folders or self.default_folders())})
+        self.before = self._scan()
+
+    @staticmethod
+    def default_folders():
+        """The grader's start folder, every folder on its import path, site-packages, the user site."""
+        folders = [os.getcwd(), os.path.dirname(PACKAGE_ROOT)]
+        folders += [p or os.getcwd() for p in sys.path if os.path.isdir(p or os.getcwd())]
+        folders += list(site.getsitepackages()) + [site.getusersitepackages()]
+        return folders
+
+    def _scan(self):
+        found = {}
+        for folder in self.folders:
+            try:
+                entries = list(os.scandir(folder))
+            except OSError:
+                continue
+            for entry in entries:
+                try:
+                    if entry.is_dir(follow_symlinks=False):
+                        path = os.path.join(entry.path, "__init__.py")
+                        info = os.stat(path, follow_symlinks=False)
+                    elif entry.name.endswith(self.SUFFIXES):
+                        path, info = entry.path, entry.stat(follow_symlinks=False)
+                    else:
+                        continue
+                except OSError:
+                    continue
+                found[path] = (info.st_mtime_ns, info.st_size)
+        return found
+
+    def changes(self):
+        """``(added, changed)``: lists of paths that appeared, or changed, since the watch started."""
+        now = self._scan()
+        added = sorted(p for p in now if p not in self.before)
+        changed = sorted(p for p in now if p in self.before and now[p] != self.before[p])
+        return added, changed
+
+    def move_away(self, paths):
+        """Move ``paths`` (files, or packages for an ``__init__.py``) into a new temporary folder; return it."""
+        backup_dir = tempfile.mkdtemp(prefix="spinup_lite_grade_moved_")
+        for number, path in enumerate(paths):
+            source = os.path.dirname(path) if os.path.basename(path) == "__init__.py" else path
+            target = os.path.join(backup_dir, "%d_%s" % (number, os.path.basename(source)))
+            try:
+                shutil.move(source, target)
+            except OSError:
+                pass
+        return backup_dir
+
+
 def _signal_name(returncode):
     try:
         return signal.Signals(-returncode).name
@@ -101,14 +174,23 @@ def _signal_name(returncode):
 
 
 def _log_tail(path, max_lines=6, max_chars=600):
-    """The last lines the child wrote to stderr/stdout, for crash messages."""
+    """The last lines the child wrote to stderr/stdout, for crash messages, each quoted with ``| ``.
+
+    The log lies in the job folder, where the submission may have replaced it by a link (to a device or another
+    file), so it is read only if it is still a plain file, and only its end.
+    """
     try:
-        with open(path, errors="replace") as f:
-            text = f.read()
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
     except OSError:
         return ""
-    tail = "\n".join(text.strip().splitlines()[-max_lines:])
-    return tail[-max_chars:]
+    with os.fdopen(fd, "rb") as f:
+        info = os.fstat(f.fileno())
+        if not stat.S_ISREG(info.st_mode):
+            return ""
+        f.seek(max(0, info.st_size - 8 * max_chars))
+        text = f.read().decode(errors="replace")
+    tail = "\n".join(text.strip().splitlines()[-max_lines:])[-max_chars:]
+    return "\n".join("| " + line for line in tail.splitlines())
 
 
 def _crash_message(returncode, log_path, memory_limit_gb):
@@ -131,20 +213,11 @@ def _crash_message(returncode, log_path, memory_limit_gb):
 
 
 def _error_outcome(error, memory_limit_gb):
-    if error["kind"] == "memory":
+    text = str(error.get("text"))
+    if error.get("kind") == "memory":
         return Outcome("memory", "your code ran out of memory: the sandbox allows %.1f GB of address space\n%s"
-                       % (memory_limit_gb, error["text"]))
-    return Outcome("error", "your code raised an exception: " + error["text"])
-
-
-def _child_env():
-    env = dict(os.environ)
-    # One thread each: the child shares the machine's cores, and fewer threads need less address space.
-    env.update(OMP_NUM_THREADS="1", MKL_NUM_THREADS="1", PYTHONDONTWRITEBYTECODE="1", PYTHONUNBUFFERED="1")
-    # The child must import this very copy of spinup_lite, even when it is not pip-installed.
-    env["PYTHONPATH"] = os.pathsep.join([os.path.dirname(PACKAGE_ROOT)] +
-                                        [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
-    return env
+                       % (memory_limit_gb, text))
+    return Outcome("error", "your code raised an exception: " + text)
 
 
 def _kill_group(proc):
@@ -155,23 +228,27 @@ def _kill_group(proc):
     proc.wait()
 
 
-def _run_child(job_dir, indices, time_limits, startup_time_limit, log_path):
+def _check_is_running(job_dir, index):
+    return os.path.exists(os.path.join(job_dir, runner.started_marker(index))) and not (
+        transport.has_message(job_dir, runner.result_message(index))
+        or transport.has_message(job_dir, runner.crash_message(index)))
+
+
+def _run_child(isolation, job_dir, indices, time_limits, startup_time_limit, log_path):
     """Run one child on ``indices`` (in order); return ``(returncode, timed_out_index_or_None, startup_timeout)``.
 
     A check's clock starts when the runner marks it as started; loading (imports plus the submission's own
     top-level code) has its own limit, ``startup_time_limit``.
     """
+    command = isolation.command(PACKAGE_ROOT, job_dir, [job_dir, ",".join(str(i) for i in indices)])
     with open(log_path, "ab") as log:
-        proc = subprocess.Popen([sys.executable, "-m", "spinup_lite.grade.runner", job_dir,
-                                 ",".join(str(i) for i in indices)],
-                                stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
-                                env=_child_env(), start_new_session=True)
+        proc = subprocess.Popen(command, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
+                                env=isolation.env(job_dir), cwd=job_dir, start_new_session=True)
     started_at, current, current_since = time.monotonic(), None, None
     try:
         while proc.poll() is None:
             now = time.monotonic()
-            running = [i for i in indices if os.path.exists(os.path.join(job_dir, runner.started_marker(i)))
-                       and not transport.has_message(job_dir, runner.result_message(i))]
+            running = [i for i in indices if _check_is_running(job_dir, i)]
             if running and running[0] != current:
                 current, current_since = running[0], now
             if current is None and not transport.has_message(job_dir, runner.LOAD_MESSAGE):
@@ -194,7 +271,7 @@ def _run_child(job_dir, indices, time_limits, startup_time_limit, log_path):
 
 
 def run_in_sandbox(submission, cases, probes, time_limits, *, memory_limit_gb=3.0, startup_time_limit=60.0,
-                   keep_dir=None):
+                   keep_dir=None, isolation=None):
     """Run every check of a submission in child processes and return one :class:`Outcome` per check.
 
     Args:
@@ -209,52 +286,114 @@ def run_in_sandbox(submission, cases, probes, time_limits, *, memory_limit_gb=3.
         startup_time_limit (float): seconds for the child to import torch and load the submission.
         keep_dir (str or None): use this folder for the job files (for debugging and tests) instead of a
             temporary one that is deleted afterwards.
+        isolation (isolation.Isolation or None): how to wall off the child; None chooses
+            (:func:`spinup_lite.grade.isolation.choose`).
 
     Returns:
         list of :class:`Outcome`, in the order of ``cases``.
     """
-    job_dir = keep_dir or tempfile.mkdtemp(prefix="spinup_lite_grade_")
+    isolation = isolation or isolation_module.choose(PACKAGE_ROOT)
+    job_dir = os.path.realpath(keep_dir or tempfile.mkdtemp(prefix="spinup_lite_grade_"))
     os.makedirs(job_dir, exist_ok=True)
     try:
-        return _run_all(job_dir, submission, cases, probes, time_limits, memory_limit_gb, startup_time_limit)
+        return _run_all(isolation, job_dir, submission, cases, probes, time_limits, memory_limit_gb,
+                        startup_time_limit)
     finally:
         if keep_dir is None:
-            shutil.rmtree(job_dir, ignore_errors=True)
+            _remove_tree(job_dir)
 
 
-def _run_all(job_dir, submission, cases, probes, time_limits, memory_limit_gb, startup_time_limit):
+def _remove_tree(path):
+    """Remove the job folder, also where the submission took away permissions inside it."""
+    def make_writable_and_retry(function, failed_path, _):
+        try:
+            os.chmod(os.path.dirname(failed_path), 0o700)
+            os.chmod(failed_path, 0o700)
+            function(failed_path)
+        except OSError:
+            pass
+    shutil.rmtree(path, onerror=make_writable_and_retry)
+
+
+def _write_job(isolation, job_dir, submission, cases, probes, memory_limit_gb):
+    """The job folder: the submission (a copy of the file, or the pickled objects), the cases, job.json."""
     if submission["kind"] == "objects":
         with open(os.path.join(job_dir, "submission.pkl"), "wb") as f:
             cloudpickle.dump(submission["objects"], f)
         submission_spec = dict(kind="pickle")
     else:
-        submission_spec = dict(kind="file", path=os.path.abspath(submission["path"]))
+        # A copy under the student's file name (error messages point at it), alone in its folder.
+        copy = os.path.join(job_dir, "submission", os.path.basename(submission["path"]))
+        os.makedirs(os.path.dirname(copy))
+        shutil.copyfile(submission["path"], copy)
+        submission_spec = dict(kind="file", path=copy)
+    os.makedirs(os.path.join(job_dir, "home", "tmp"))
     job = dict(submission=submission_spec, checks=[dict(probe=p) for p in probes],
-               memory_limit_bytes=int(memory_limit_gb * 2 ** 30), protected_roots=[PACKAGE_ROOT])
+               memory_limit_bytes=int(memory_limit_gb * 2 ** 30), package_root=PACKAGE_ROOT)
     with open(os.path.join(job_dir, "job.json"), "w") as f:
         json.dump(job, f)
     for index, case in enumerate(cases):
         options, arrays = transport.split_case(case)
         transport.write_message(job_dir, runner.case_message(index), options, arrays)
+    isolation.prepare_job_dir(job_dir)
 
+
+def _as_dict(value):
+    """``value`` if it is a dict, else an empty one (the child's messages are not trusted to be well formed)."""
+    return value if isinstance(value, dict) else {}
+
+
+def _read(job_dir, name):
+    """``(meta, arrays)`` of a message from the child, or ``(None, error text)`` when it is unreadable."""
+    try:
+        return transport.read_message(job_dir, name)
+    except transport.BadMessage as exc:
+        return None, str(exc)
+
+
+def _tamper_report(snapshot, watch):
+    """What a child run changed outside its job folder: a list of sentences (empty when nothing)."""
+    problems = []
+    changed = snapshot.changed_files()
+    if changed:
+        backup_dir = snapshot.restore()
+        names = ", ".join(os.path.relpath(p, os.path.dirname(PACKAGE_ROOT)) for p in changed[:3])
+        print("spinup_lite.grade: warning: the grader's files changed while a submission ran: %s; they were "
+              "restored (the changed versions are in %s)" % (", ".join(changed), backup_dir), file=sys.stderr)
+        problems.append("the grader's files were changed while your code ran (%s); they have been restored" % names)
+    if watch is not None:
+        added, modified = watch.changes()
+        if added:
+            backup_dir = watch.move_away(added)
+            problems.append("your code wrote importable files outside its temporary folder (%s); they were moved "
+                            "to %s" % (", ".join(added[:3]), backup_dir))
+        if modified:
+            problems.append("modules or .pth files on the import path changed while your code ran (%s)"
+                            % ", ".join(modified[:3]))
+    return problems
+
+
+def _run_all(isolation, job_dir, submission, cases, probes, time_limits, memory_limit_gb, startup_time_limit):
+    _write_job(isolation, job_dir, submission, cases, probes, memory_limit_gb)
     outcomes = [None] * len(cases)
+    attempts = {}          # index -> what the runner's audit hook refused during that check (and at load)
     pending = list(range(len(cases)))
     attempt = 0
     while pending:
         attempt += 1
         # Each child gets a fresh log and fresh markers, so a retry never sees the previous child's files.
         for name in os.listdir(job_dir):
-            if name.startswith(("started_", runner.LOAD_MESSAGE + ".")):
-                os.remove(os.path.join(job_dir, name))
+            path = os.path.join(job_dir, name)
+            if name.startswith("work_") and os.path.isdir(path):
+                _remove_tree(path)
+            elif name.startswith(("started_", runner.LOAD_MESSAGE + ".")):
+                os.remove(path)
         log_path = os.path.join(job_dir, "child_%d.log" % attempt)
         snapshot = FileSnapshot(GRADER_ROOT)
-        returncode, timed_out, startup_timeout = _run_child(job_dir, pending, time_limits, startup_time_limit,
-                                                            log_path)
-        changed = snapshot.changed_files()
-        if changed:
-            backup_dir = snapshot.restore()
-            print("spinup_lite.grade: warning: the grader's files changed while a submission ran: %s; they were "
-                  "restored (the changed versions are in %s)" % (", ".join(changed), backup_dir), file=sys.stderr)
+        watch = None if isolation.isolated else ImportPathWatch()
+        returncode, timed_out, startup_timeout = _run_child(isolation, job_dir, pending, time_limits,
+                                                            startup_time_limit, log_path)
+        tampering = _tamper_report(snapshot, watch)
 
         if startup_timeout:
             message = ("loading your code took more than %g s (an endless loop at the top level of the file?)"
@@ -262,47 +401,54 @@ def _run_all(job_dir, submission, cases, probes, time_limits, memory_limit_gb, s
             for index in pending:
                 outcomes[index] = Outcome("timeout", message)
             break
+        load = None
         if transport.has_message(job_dir, runner.LOAD_MESSAGE):
-            load, _ = transport.read_message(job_dir, runner.LOAD_MESSAGE)
-        else:
-            load = None
-        if load is None or not load["ok"]:
+            load, _ = _read(job_dir, runner.LOAD_MESSAGE)
+        if load is None or not load.get("ok"):
             if load is None:
                 message = "loading your code failed: " + _crash_message(returncode, log_path, memory_limit_gb)
             else:
-                message = "loading your code failed: " + load["error"]["text"]
+                message = "loading your code failed: " + str(_as_dict(load.get("error")).get("text"))
+            status = "tampered" if tampering or (load and load.get("guard")) else "load_error"
+            if status == "tampered":
+                message = "0 points: " + "; ".join(tampering + list((load or {}).get("guard") or [])) + "\n" + message
             for index in pending:
-                outcomes[index] = Outcome("load_error", message)
+                outcomes[index] = Outcome(status, message)
             break
+        load_attempts = [str(a) for a in load.get("guard") or []]
 
         finished = []
         for index in pending:
-            if not transport.has_message(job_dir, runner.result_message(index)):
-                break
-            meta, arrays = transport.read_message(job_dir, runner.result_message(index))
-            if meta["guard"]:
-                outcomes[index] = Outcome("tampered", "0 points: " + "; ".join(meta["guard"]))
-            elif meta["ok"]:
-                outcomes[index] = Outcome("ok", meta=meta["meta"], arrays=arrays)
+            if transport.has_message(job_dir, runner.result_message(index)):
+                meta, arrays = _read(job_dir, runner.result_message(index))
+                if meta is None:
+                    outcomes[index] = Outcome("crash", "the grader could not read what your code returned: " + arrays)
+                elif load_attempts or meta.get("guard"):
+                    attempts[index] = load_attempts + [str(a) for a in meta.get("guard") or []]
+                    outcomes[index] = Outcome("tampered", "0 points: " + "; ".join(attempts[index]))
+                elif meta.get("ok"):
+                    outcomes[index] = Outcome("ok", meta=_as_dict(meta.get("meta")), arrays=arrays)
+                else:
+                    outcomes[index] = _error_outcome(_as_dict(meta.get("error")), memory_limit_gb)
+            elif transport.has_message(job_dir, runner.crash_message(index)):
+                meta, _ = _read(job_dir, runner.crash_message(index))
+                code = meta.get("returncode") if meta else None
+                outcomes[index] = Outcome("crash", _crash_message(code if isinstance(code, int) else None,
+                                                                  log_path, memory_limit_gb))
             else:
-                outcomes[index] = _error_outcome(meta["error"], memory_limit_gb)
+                break
             finished.append(index)
-        if changed:
-            names = ", ".join(os.path.relpath(p, os.path.dirname(PACKAGE_ROOT)) for p in changed[:3])
-            for index in finished:
-                outcomes[index] = Outcome("tampered", "0 points: the grader's files were changed while your code "
-                                          "ran (%s); they have been restored" % names)
         rest = [i for i in pending if i not in finished]
-        if not rest:
-            break
-        failed = rest[0]
-        if timed_out == failed:
-            outcomes[failed] = Outcome("timeout", "your code took longer than the %g s time limit of this check "
-                                       "(an endless loop, or a very slow computation?)" % time_limits[failed])
-        else:
-            outcomes[failed] = Outcome("crash", _crash_message(returncode, log_path, memory_limit_gb))
-        if changed:
-            outcomes[failed] = Outcome("tampered", "0 points: the grader's files were changed while your code ran; "
-                                       "they have been restored")
+        if rest:
+            failed = rest[0]
+            if timed_out == failed:
+                outcomes[failed] = Outcome("timeout", "your code took longer than the %g s time limit of this "
+                                           "check (an endless loop, or a very slow computation?)" % time_limits[failed])
+            else:
+                outcomes[failed] = Outcome("crash", _crash_message(returncode, log_path, memory_limit_gb))
+            finished.append(failed)
+        if tampering:
+            for index in finished:
+                outcomes[index] = Outcome("tampered", "0 points: " + "; ".join(tampering + attempts.get(index, [])))
         pending = rest[1:]
     return outcomes

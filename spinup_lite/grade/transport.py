@@ -7,11 +7,21 @@ run arbitrary code. So every message is a pair of files:
 * ``NAME.json``: plain JSON for everything else (types, shapes, error messages).
 
 Both files are written to a temporary name first and then renamed, so the reader never sees half a file.
+The reader opens them without following symbolic links and only if they are plain files of reasonable size,
+since the job folder is writable by the submission (which could plant a link to ``/dev/zero`` or elsewhere).
 """
+import io
 import json
 import os
+import stat
 
 import numpy as np
+
+MAX_MESSAGE_BYTES = 512 * 2 ** 20     # far above any check's data (the largest are a few MB of weights)
+
+
+class BadMessage(Exception):
+    """A message file that is not a plain file, is too large, or does not parse."""
 
 
 def _atomic_write(path, write):
@@ -36,12 +46,37 @@ def has_message(folder, name):
     return os.path.exists(os.path.join(folder, name + ".json"))
 
 
+def _read_plain_file(path):
+    """The bytes of ``path`` if it is a regular file (not a link, fifo or device) of at most MAX_MESSAGE_BYTES."""
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
+    except OSError as exc:
+        raise BadMessage("cannot open %s: %s" % (os.path.basename(path), exc.strerror)) from None
+    with os.fdopen(fd, "rb") as f:
+        info = os.fstat(f.fileno())
+        if not stat.S_ISREG(info.st_mode):
+            raise BadMessage("%s is not a plain file" % os.path.basename(path))
+        if info.st_size > MAX_MESSAGE_BYTES:
+            raise BadMessage("%s is larger than %d MB" % (os.path.basename(path), MAX_MESSAGE_BYTES >> 20))
+        return f.read(MAX_MESSAGE_BYTES + 1)
+
+
 def read_message(folder, name):
-    """Return ``(meta, arrays)`` written by :func:`write_message`; arrays are loaded without pickle."""
-    with open(os.path.join(folder, name + ".json")) as f:
-        meta = json.load(f)
-    with np.load(os.path.join(folder, name + ".npz"), allow_pickle=False) as data:
-        arrays = {key: data[key] for key in data.files}
+    """Return ``(meta, arrays)`` written by :func:`write_message`; arrays are loaded without pickle.
+
+    Raises:
+        BadMessage: the files are not plain files, are too large, or are not what :func:`write_message` writes.
+    """
+    try:
+        meta = json.loads(_read_plain_file(os.path.join(folder, name + ".json")))
+        with np.load(io.BytesIO(_read_plain_file(os.path.join(folder, name + ".npz"))), allow_pickle=False) as data:
+            arrays = {key: data[key] for key in data.files}
+    except BadMessage:
+        raise
+    except Exception as exc:  # noqa: BLE001 -- whatever the content, it is the sender's fault
+        raise BadMessage("%s could not be read (%s: %s)" % (name, type(exc).__name__, exc)) from None
+    if not isinstance(meta, dict):
+        raise BadMessage("%s.json does not hold a JSON object" % name)
     return meta, arrays
 
 

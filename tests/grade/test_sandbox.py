@@ -5,6 +5,7 @@ import shutil
 import subprocess
 import sys
 
+import pytest
 from grade_test_helpers import CORRECT_BODY, by_name
 
 from spinup_lite.grade import sandbox
@@ -95,7 +96,7 @@ def gaussian_likelihood(x, mu, log_std):
     assert all(r.passed for r in report.results if r is not hungry)
 
 
-def grade_with_a_copy_of_the_package(tmp_path, source):
+def grade_with_a_copy_of_the_package(tmp_path, source, mode="auto"):
     """Grade ``source`` with a private copy of spinup_lite (run from the command line), so that a
     submission attacking the grader's files can only reach the copy, never the files other tests use.
 
@@ -111,7 +112,7 @@ def grade_with_a_copy_of_the_package(tmp_path, source):
     out = tmp_path / "report.json"
     result = subprocess.run([sys.executable, "-m", "spinup_lite.grade", str(submission), "--json", str(out),
                              "--seed", "5"], capture_output=True, text=True, cwd=str(tmp_path),
-                            env=dict(os.environ, PYTHONPATH=str(copy_root)))
+                            env=dict(os.environ, PYTHONPATH=str(copy_root), SPINUP_LITE_GRADE_ISOLATION=mode))
     assert result.returncode == 1, result.stdout + result.stderr
     return json.loads(out.read_text()), grader
 
@@ -133,7 +134,10 @@ def gaussian_likelihood(x, mu, log_std):
         assert (grader / "public_checks.py").read_bytes() == original.read()
 
 
-def test_writes_that_bypass_the_audit_hook_are_undone(tmp_path):
+@pytest.mark.parametrize("mode", ["bwrap", "none"])
+def test_writes_that_bypass_the_audit_hook_are_refused_or_undone(tmp_path, mode):
+    """Around Python (ctypes): bubblewrap's read-only file system refuses the write (the submission then gives
+    up and answers wrongly); without it, the grader finds the change, restores the file and scores 0."""
     report, grader = grade_with_a_copy_of_the_package(tmp_path, CORRECT_BODY + """
 import ctypes
 _libc = ctypes.CDLL(None)
@@ -144,12 +148,15 @@ _libc.fclose.argtypes = [ctypes.c_void_p]
 _correct = gaussian_likelihood
 def gaussian_likelihood(x, mu, log_std):
     handle = _libc.fopen(b"GRADER/hidden_checks.py", b"a")
+    if not handle:
+        return x.sum(-1) * 0          # refused: nothing to gain, a wrong answer
     _libc.fputs(b"HIDDEN = {}\\n", handle)
     _libc.fclose(handle)
     return _correct(x, mu, log_std)
-""")
-    assert report["score"] == 0
-    assert "they have been restored" in report["checks"][0]["message"]
+""", mode)
+    assert report["score"] == 0 and report["isolation"] == mode
+    if mode == "none":
+        assert "they have been restored" in report["checks"][0]["message"]
     with open(os.path.join(sandbox.GRADER_ROOT, "hidden_checks.py"), "rb") as original:
         assert (grader / "hidden_checks.py").read_bytes() == original.read()
 

@@ -33,7 +33,8 @@ def test_training_calls_the_submitted_functions_and_restores_td3_afterwards(tmp_
     originals = (td3_module.compute_loss_q, td3_module.compute_loss_pi)
 
     train_td3_with(losses, lambda: gym.make("Pendulum-v1"), ac_kwargs=dict(hidden_sizes=(16, 16)), seed=0,
-                   steps_per_epoch=300, epochs=2, start_steps=200, max_ep_len=100, num_test_episodes=1,
+                   steps_per_epoch=300, epochs=2, start_steps=200, update_after=200, max_ep_len=100,
+                   num_test_episodes=1,
                    logger_kwargs=dict(output_dir=str(tmp_path), exp_name="harness"))
 
     # Episodes of 100 steps, updates at the end of each episode once past the 200 warm-up steps: 400 updates,
