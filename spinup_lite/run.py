@@ -21,6 +21,7 @@ import sys
 
 import spinup_lite
 from spinup_lite.utils.errors import UserError
+from spinup_lite.utils.run_lock import check_not_locked
 from spinup_lite.utils.run_utils import ExperimentFailed, ExperimentGrid, call_experiment, read_launch_file
 from spinup_lite.utils.safe_eval import safe_eval
 
@@ -339,10 +340,15 @@ def resume(tokens, algo=None):
                         % ", ".join(flag.text for flag in flags.values()))
     if not osp.isdir(run_dir):
         raise UserError("cannot resume %s: there is no such folder" % run_dir)
+    check_not_locked(run_dir)  # a run still going is the first thing to know about
     launch = read_launch_file(run_dir)
-    if not osp.isfile(osp.join(run_dir, "pyt_save", "checkpoint.pt")):
+    checkpoint = osp.join(run_dir, "pyt_save", "checkpoint.pt")
+    if not osp.isfile(checkpoint):
         raise UserError("cannot resume %s: it has no pyt_save/checkpoint.pt (the run stopped before its first "
                         "epoch ended); start it again instead" % run_dir)
+    from spinup_lite.utils.logx import DAMAGED_CHECKPOINT_ADVICE, check_torch_file
+
+    check_torch_file(checkpoint, DAMAGED_CHECKPOINT_ADVICE)
     if launch.get("not_saved"):
         raise UserError("cannot resume %s from the command line: launch.json could not record %s; call the "
                         "training function again with logger_kwargs=dict(output_dir=..., resume=True)"

@@ -6,9 +6,11 @@ signature; a fake writes how it was called to ``output_dir/call.json``, and the 
 import json
 import os
 import os.path as osp
+import signal
 import subprocess
 import sys
 import textwrap
+import time
 
 import pytest
 
@@ -59,6 +61,14 @@ def fakes(monkeypatch):
     def use(name, fail):
         monkeypatch.setitem(vars(spinup_lite), name, _fake_algorithm(name, fail))
     return use
+
+
+def write_stand_in_checkpoint(run_dir):
+    """A small but whole torch.save file as pyt_save/checkpoint.pt (the fakes write no checkpoint)."""
+    import torch
+
+    os.makedirs(osp.join(run_dir, "pyt_save"), exist_ok=True)
+    torch.save({"epoch": 0}, osp.join(run_dir, "pyt_save", "checkpoint.pt"))
 
 
 def read_call(run_dir):
@@ -286,8 +296,7 @@ def test_resume_rebuilds_the_same_call(fakes, tmp_path):
     assert run.main(["trpo", "--env", "CartPole-v1", "--exp_name", "long", "--epochs", "2", "--act", "nn.Tanh",
                      "--algo", "npg", "--data_dir", data]) == 0
     run_dir = osp.join(data, "long", "long_s0")
-    os.makedirs(osp.join(run_dir, "pyt_save"))
-    open(osp.join(run_dir, "pyt_save", "checkpoint.pt"), "w").close()  # the fake has no real checkpoint
+    write_stand_in_checkpoint(run_dir)
 
     assert run.main(["--resume", run_dir, "--epochs", "7"]) == 0
     call = read_call(run_dir)
@@ -315,8 +324,7 @@ def test_resume_errors(fakes, tmp_path, capsys):
     assert "no launch.json" in error_of(["--resume", str(tmp_path)])
     assert "no such folder" in error_of(["--resume", str(tmp_path / "nowhere")])
     assert "checkpoint.pt" in error_of(["--resume", run_dir])
-    os.makedirs(osp.join(run_dir, "pyt_save"))
-    open(osp.join(run_dir, "pyt_save", "checkpoint.pt"), "w").close()
+    write_stand_in_checkpoint(run_dir)
     assert "only --epochs" in error_of(["--resume", run_dir, "--gamma", "0.5"])
     assert "whole number" in error_of(["--resume", run_dir, "--epochs", "many"])
     assert "trained with ppo, not sac" in error_of(["sac", "--resume", run_dir])
@@ -405,11 +413,18 @@ def test_real_ppo_run_and_resume_through_the_command_line(tmp_path):
     run_dir = osp.join(data, "tiny", "tiny_s0")
     for name in ("config.json", "progress.txt", "launch.json", "pyt_save/checkpoint.pt", "pyt_save/model.pt"):
         assert osp.isfile(osp.join(run_dir, name)), name
+    assert not osp.exists(osp.join(run_dir, "run.lock"))  # a run that ended gives its folder back
+    # A crash while the row of epoch 1 was written left its first cells and no newline.
+    with open(osp.join(run_dir, "progress.txt"), "a") as f:
+        f.write("1\t12")
     assert run.main(["--resume", run_dir, "--epochs", "2"]) == 0
     with open(osp.join(run_dir, "progress.txt")) as f:
-        rows = [line.split("\t") for line in f.read().splitlines()]
+        text = f.read()
+    assert text.endswith("\n")
+    rows = [line.split("\t") for line in text.splitlines()]
+    assert all(len(row) == len(rows[0]) for row in rows)
     epoch_column = rows[0].index("Epoch")
-    assert [int(float(row[epoch_column])) for row in rows[1:]] == [0, 1]
+    assert [row[epoch_column] for row in rows[1:]] == ["0", "1"]
 
 
 def test_two_process_ppo_run_resumes_with_both_processes(tmp_path):
@@ -428,3 +443,297 @@ def test_two_process_ppo_run_resumes_with_both_processes(tmp_path):
     assert [int(float(row[header.index("Epoch")])) for row in rows[1:]] == [0, 1]
     # Both epochs count the steps of both processes (2 x 200 each), so the second resumed with two as well.
     assert [int(float(row[header.index("TotalEnvInteracts")])) for row in rows[1:]] == [400, 800]
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Runs die with their launcher, and one run folder has one writer
+# ----------------------------------------------------------------------------------------------------------
+
+linux_only = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads process states in /proc")
+
+
+def _alive(pid):
+    """True while process ``pid`` runs (a zombie, dead but not yet reaped by its new parent, does not count)."""
+    try:
+        with open("/proc/%d/stat" % pid) as f:
+            return f.read().rsplit(")", 1)[1].split()[0] not in ("Z", "X")
+    except OSError:
+        return False
+
+
+def _children(pid):
+    """The pids of the processes whose parent is ``pid``."""
+    found = []
+    for entry in os.listdir("/proc"):
+        try:
+            with open("/proc/%s/stat" % entry) as f:
+                if int(f.read().rsplit(")", 1)[1].split()[1]) == pid:
+                    found.append(int(entry))
+        except (OSError, ValueError, IndexError):
+            continue
+    return found
+
+
+def _wait_for(condition, timeout, what):
+    """Poll ``condition()`` until it is truthy and return its value; fail after ``timeout`` seconds."""
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        value = condition()
+        if value:
+            return value
+        time.sleep(0.1)
+    raise AssertionError("waited %gs for %s" % (timeout, what))
+
+
+# A launcher whose runs only write their pid (one file per seed and rank) and sleep: the real
+# ExperimentGrid, call_experiment and run_entrypoint, without the cost of training.
+_SLEEPING_GRID = textwrap.dedent("""
+    import os, sys, time
+    from spinup_lite.utils.run_utils import ExperimentGrid
+
+    def sleeper(seed, logger_kwargs, marker_dir):
+        path = os.path.join(marker_dir, "pid_s%s_r%s" % (seed, os.environ.get("RANK", "0")))
+        with open(path + ".tmp", "w") as f:
+            f.write(str(os.getpid()))
+        os.replace(path + ".tmp", path)
+        time.sleep(300)
+
+    marker_dir, data_dir, num_cpu = sys.argv[1], sys.argv[2], int(sys.argv[3])
+    grid = ExperimentGrid("sleep")
+    grid.add("seed", [int(seed) for seed in sys.argv[4:]])
+    grid.add("marker_dir", marker_dir)
+    grid.run(sleeper, num_cpu=num_cpu, data_dir=data_dir)
+""")
+
+
+def _start(args, tmp_path, name):
+    """Start a process with its output in tmp_path/name.out|err (so a full pipe can never block it)."""
+    env = dict(os.environ, SPINUP_LITE_WAIT="0", PYTHONPATH=REPO_ROOT)
+    out, err = open(tmp_path / (name + ".out"), "w"), open(tmp_path / (name + ".err"), "w")
+    return subprocess.Popen([sys.executable] + args, stdout=out, stderr=err, env=env, cwd=str(tmp_path))
+
+
+def _read_pid(path):
+    return int(open(path).read()) if osp.exists(path) else None
+
+
+def _stop(processes, pids=()):
+    """Clean-up after a test, also when it failed: SIGKILL what may still run.
+
+    A pid is killed only while it still runs one of this file's commands (a pid can be reused)."""
+    for process in processes:
+        process.kill()
+        process.wait(timeout=30)
+    for pid in pids:
+        try:
+            with open("/proc/%d/cmdline" % pid, "rb") as f:
+                command = f.read()
+        except OSError:
+            continue
+        if _alive(pid) and (b"run_entrypoint" in command or b"_watch_parent" in command):
+            os.kill(pid, signal.SIGKILL)
+
+
+@linux_only
+def test_kill_9_on_the_launcher_stops_its_training(tmp_path):
+    data = str(tmp_path / "data")
+    launcher = _start(["-m", "spinup_lite.run", "ppo", "--env", "CartPole-v1", "--exp_name", "orphan", "--epochs",
+                       "1000", "--steps_per_epoch", "2000", "--hid", "[8]", "--data_dir", data], tmp_path, "cli")
+    training = []
+    try:
+        _wait_for(lambda: osp.exists(osp.join(data, "orphan", "orphan_s0", "config.json")), 180,
+                  "the training to start")
+        training = _children(launcher.pid)
+        assert len(training) == 1 and _alive(training[0])
+        os.kill(launcher.pid, signal.SIGKILL)
+        launcher.wait(timeout=30)
+        _wait_for(lambda: not _alive(training[0]), 10, "the training (pid %d) to end with its launcher" % training[0])
+    finally:
+        _stop([launcher], training)
+
+
+@linux_only
+def test_kill_9_on_a_grid_stops_every_process_of_its_run_and_starts_no_other(tmp_path):
+    """A grid of two runs, each in two processes (--cpu 2): killing the grid ends all three processes of the
+    first run (the one started by the launcher and its two ranks), and the second run never starts."""
+    markers, data = tmp_path / "markers", str(tmp_path / "data")
+    markers.mkdir()
+    grid = _start(["-c", _SLEEPING_GRID, str(markers), data, "2", "0", "1"], tmp_path, "grid")
+    pids = []
+    try:
+        ranks = _wait_for(lambda: [_read_pid(markers / ("pid_s0_r%d" % rank)) for rank in (0, 1)]
+                          if all(osp.exists(markers / ("pid_s0_r%d" % rank)) for rank in (0, 1)) else None,
+                          180, "both ranks of the first run")
+        pids = _children(grid.pid) + ranks  # the run's first process, which started the two ranks
+        assert len(pids) == 3 and all(_alive(pid) for pid in pids)
+        os.kill(grid.pid, signal.SIGKILL)
+        grid.wait(timeout=30)
+        for pid in pids:
+            _wait_for(lambda: not _alive(pid), 10, "process %d to end with the grid" % pid)
+        time.sleep(1.0)
+        assert not any(name.startswith("pid_s1") for name in os.listdir(markers))
+        assert not osp.exists(osp.join(data, "sleep", "sleep_s1"))
+    finally:
+        _stop([grid], pids)
+
+
+@linux_only
+def test_the_parent_watch_ends_a_process_whose_parent_died(tmp_path):
+    """The fallback for systems without prctl: the watching thread ends the child once its parent is gone."""
+    child_code = ("import os, sys; from spinup_lite.utils.run_entrypoint import _watch_parent; "
+                  "open(sys.argv[1], 'w').write(str(os.getpid())); _watch_parent(int(sys.argv[2]), 0.1)")
+    parent_code = ("import os, subprocess, sys, time; subprocess.Popen([sys.executable, '-c', sys.argv[1], "
+                   "sys.argv[2], str(os.getpid())]); time.sleep(300)")
+    pid_file = tmp_path / "child.pid"
+    parent = _start(["-c", parent_code, child_code, str(pid_file)], tmp_path, "parent")
+    child = []
+    try:
+        child = [_wait_for(lambda: _read_pid(pid_file) if osp.exists(pid_file) else None, 60, "the child")]
+        assert _alive(child[0])
+        os.kill(parent.pid, signal.SIGKILL)
+        parent.wait(timeout=30)
+        _wait_for(lambda: not _alive(child[0]), 10, "the watched child to end")
+    finally:
+        _stop([parent], child)
+
+
+def test_the_entrypoint_refuses_to_start_when_its_launcher_is_gone(tmp_path):
+    env = dict(os.environ, SPINUP_LITE_PARENT_PID="999999999", PYTHONPATH=REPO_ROOT)
+    done = subprocess.run([sys.executable, "-m", "spinup_lite.utils.run_entrypoint", "unused"], env=env,
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 1
+    assert "launcher of this run (process 999999999) has already exited" in done.stderr
+
+
+def test_a_second_writer_is_refused_with_the_pid_and_a_stale_lock_is_taken_over(fakes, tmp_path, capfd):
+    from spinup_lite.utils.logx import EpochLogger
+
+    markers, data = tmp_path / "markers", str(tmp_path / "data")
+    markers.mkdir()
+    holder = _start(["-c", _SLEEPING_GRID, str(markers), data, "1", "0"], tmp_path, "holder")
+    run_dir = osp.join(data, "sleep", "sleep_s0")
+    try:
+        _wait_for(lambda: osp.exists(markers / "pid_s0_r0"), 180, "the first run to start")
+        capfd.readouterr()
+        in_use = "%s is in use: process %d" % (run_dir, holder.pid)
+
+        # A second training into the same folder (the same exp_name and seed) ...
+        assert run.main(["ppo", "--env", "CartPole-v1", "--exp_name", "sleep", "--data_dir", data]) == 2
+        out, err = capfd.readouterr()
+        assert err.count("\n") == 1 and in_use in err and "kill %d" % holder.pid in err
+        assert "Running experiment" not in out and not osp.exists(osp.join(run_dir, "call.json"))
+        # ... a --resume of it ...
+        write_stand_in_checkpoint(run_dir)
+        assert run.main(["--resume", run_dir]) == 2
+        assert in_use in capfd.readouterr().err
+        # ... and a training function called from Python are all refused.
+        with pytest.raises(UserError, match=in_use):
+            EpochLogger(output_dir=run_dir)
+
+        os.kill(holder.pid, signal.SIGKILL)
+        holder.wait(timeout=30)
+        with open(osp.join(run_dir, "run.lock")) as f:
+            assert f.readline().strip() == str(holder.pid)  # killed: it could not clean up
+        # The kernel dropped the dead launcher's lock, so the next writer takes the folder over.
+        assert run.main(["ppo", "--env", "CartPole-v1", "--exp_name", "sleep", "--data_dir", data]) == 0
+        assert "was left by process %d, which is no longer running" % holder.pid in capfd.readouterr().err
+        assert read_call(run_dir)["algorithm"] == "ppo"
+        assert not osp.exists(osp.join(run_dir, "run.lock"))
+    finally:
+        _stop([holder], [pid for pid in [_read_pid(markers / "pid_s0_r0")] if pid])
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Errors found before anything starts: one line, exit 2, no folder
+# ----------------------------------------------------------------------------------------------------------
+
+def _error_line(capfd):
+    out, err = capfd.readouterr()
+    assert "Running experiment" not in out and "ExperimentGrid" not in out, out
+    assert err.count("\n") == 1 and err.startswith("spinup_lite: error: "), err
+    return err
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["vpg", "--env", "CartPole-v1", "--epochs", "-1"], "vpg: epochs must be a whole number >= 1, got -1"),
+    (["trpo", "--env", "CartPole-v1", "--epochs", "0"], "trpo: epochs must be a whole number >= 1, got 0"),
+    (["ppo", "--env", "CartPole-v1", "--steps_per_epoch", "-4000"], "ppo: steps_per_epoch must be"),
+    (["ppo", "--env", "CartPole-v1", "--epochs", "2", "0"], "ppo: epochs must be a whole number >= 1, got 0"),
+    (["ddpg", "--env", "Pendulum-v1", "--epochs", "0"], "ddpg: epochs must be"),
+    (["td3", "--env", "Pendulum-v1", "--batch_size", "-100"], "td3: batch_size must be"),
+    (["sac", "--env", "Pendulum-v1", "--gamma", "1.5"], "sac: gamma must be a number >= 0 and <= 1"),
+    (["sac", "--env", "CartPole-v1"], "sac needs a continuous (Box) action space"),
+    (["ddpg", "--env", "CartPole-v1", "--seed", "0", "1"], "ddpg needs a continuous (Box) action space"),
+])
+def test_argument_and_space_errors_come_before_the_folder_and_the_banner(tmp_path, capfd, argv, words):
+    data = tmp_path / "data"
+    assert run.main(argv + ["--data_dir", str(data)]) == 2
+    assert words in _error_line(capfd)
+    assert not data.exists()
+
+
+def test_the_real_command_line_refuses_sac_on_cartpole_in_one_line(tmp_path):
+    data = tmp_path / "data"
+    code, out, err = run_cli(["sac", "--env", "CartPole-v1", "--epochs", "1", "--data_dir", str(data)],
+                             fake_algorithms=False)
+    assert code == 2 and out == "" and "Traceback" not in err
+    assert err.strip().count("\n") == 0 and "sac needs a continuous (Box) action space" in err
+    assert not data.exists()
+
+
+def test_a_data_dir_or_an_exp_name_that_is_a_file(fakes, tmp_path, capfd):
+    a_file = tmp_path / "notes.txt"
+    a_file.write_text("not a folder")
+    assert run.main(["ppo", "--env", "CartPole-v1", "--data_dir", str(a_file)]) == 2
+    assert "%s is a file, not a folder" % a_file in _error_line(capfd)
+    (tmp_path / "data").mkdir()
+    (tmp_path / "data" / "taken").write_text("a file named like the experiment")
+    assert run.main(["ppo", "--env", "CartPole-v1", "--exp_name", "taken", "--data_dir", str(tmp_path / "data")]) == 2
+    assert "%s is a file, not a folder" % (tmp_path / "data" / "taken") in _error_line(capfd)
+
+
+def test_a_data_dir_below_a_file_is_refused_too(fakes, tmp_path, capfd):
+    (tmp_path / "f").write_text("")
+    assert run.main(["ppo", "--env", "CartPole-v1", "--data_dir", str(tmp_path / "f" / "deeper")]) == 2
+    assert "is a file, not a folder" in _error_line(capfd)
+
+
+@pytest.mark.skipif(not hasattr(os, "geteuid") or os.geteuid() == 0,
+                    reason="root may write into read-only folders (test_read_only_data_dir_as_seen_by_access runs)")
+def test_read_only_data_dir(fakes, tmp_path, capfd):
+    data = tmp_path / "data"
+    data.mkdir()
+    data.chmod(0o555)
+    try:
+        assert run.main(["ppo", "--env", "CartPole-v1", "--data_dir", str(data)]) == 2
+        assert "the folder %s is not writable by you" % data in _error_line(capfd)
+        assert os.listdir(data) == []
+    finally:
+        data.chmod(0o755)
+
+
+def test_read_only_data_dir_as_seen_by_access(fakes, tmp_path, capfd, monkeypatch):
+    """The same check where the tests run as root, for whom every folder is writable: os.access says no."""
+    data = tmp_path / "data"
+    data.mkdir()
+    real_access = os.access
+    monkeypatch.setattr(os, "access", lambda path, mode: False if str(path) == str(data) else real_access(path, mode))
+    assert run.main(["ppo", "--env", "CartPole-v1", "--data_dir", str(data)]) == 2
+    assert "the folder %s is not writable by you" % data in _error_line(capfd)
+    assert os.listdir(data) == []
+
+
+@pytest.mark.parametrize("how", ["truncated", "garbage"])
+def test_resume_from_a_damaged_checkpoint_is_one_line(fakes, tmp_path, capfd, how):
+    data = str(tmp_path / "data")
+    assert run.main(["ppo", "--env", "CartPole-v1", "--exp_name", "dmg", "--data_dir", data]) == 0
+    run_dir = osp.join(data, "dmg", "dmg_s0")
+    write_stand_in_checkpoint(run_dir)
+    path = osp.join(run_dir, "pyt_save", "checkpoint.pt")
+    whole = open(path, "rb").read()
+    with open(path, "wb") as f:
+        f.write(whole[:len(whole) // 2] if how == "truncated" else b"garbage" * 20)
+    capfd.readouterr()
+    assert run.main(["--resume", run_dir]) == 2
+    err = _error_line(capfd)
+    assert path + " is damaged" in err and "start it over" in err

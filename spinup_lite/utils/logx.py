@@ -24,7 +24,7 @@ import time
 import numpy as np
 import torch
 
-from spinup_lite.utils import parallel
+from spinup_lite.utils import parallel, run_lock
 from spinup_lite.utils.errors import UserError
 
 _COLORS = dict(gray=30, red=31, green=32, yellow=33, blue=34, magenta=35, cyan=36, white=37, crimson=38)
@@ -140,6 +140,53 @@ def _atomic_json(path, data):
     _atomic_write(path, write)
 
 
+# What to do about a checkpoint.pt that cannot be read (the launcher's --resume says the same).
+DAMAGED_CHECKPOINT_ADVICE = ("the run cannot be resumed from it: start it over (with another --exp_name, or "
+                             "after deleting the folder); its saved model can still be watched with test_policy")
+
+
+def _damaged(path, err, advice):
+    reason = " ".join(str(err).split()) or type(err).__name__
+    if len(reason) > 120:
+        reason = reason[:117] + "..."
+    return UserError("%s is damaged (cut short, or not a file that torch.save wrote: %s); %s" % (path, reason, advice))
+
+
+def check_torch_file(path, advice):
+    """Raise UserError (``advice`` says what to do) unless ``path`` looks like a whole ``torch.save`` file.
+
+    Cheap: only the zip directory at the end of the file is read, which is missing from a file cut short and
+    from anything that is not such a file. :func:`load_torch_file` notices the rest when it reads the file.
+    """
+    import zipfile
+
+    try:
+        with zipfile.ZipFile(path) as archive:
+            archive.namelist()
+    except (zipfile.BadZipFile, EOFError, OSError) as err:
+        raise _damaged(path, err, advice)
+
+
+def load_torch_file(path, advice):
+    """``torch.load(path, weights_only=True)``; a file that cannot be read is a UserError saying ``advice``.
+
+    FileNotFoundError passes through (the callers say what is missing in their own words).
+    """
+    try:
+        return torch.load(path, weights_only=True)
+    except FileNotFoundError:
+        raise
+    except Exception as err:  # noqa: BLE001 - truncated zip, garbage, foreign pickle: all mean "damaged"
+        raise _damaged(path, err, advice)
+
+
+def _write_lines(path, lines):
+    def write(tmp):
+        with open(tmp, "w") as f:
+            f.writelines(lines)
+    _atomic_write(path, write)
+
+
 # ----------------------------------------------------------------------------------------------------------
 # RNG state: saved in checkpoints so that a resumed run continues the same random streams.
 # ----------------------------------------------------------------------------------------------------------
@@ -191,6 +238,10 @@ class Logger:
             exp_name (str): experiment name; runs sharing it (e.g. different seeds) are grouped by the plotter.
             resume (bool): continue an earlier run in ``output_dir``: rows are appended to the existing
                 diagnostics file and :meth:`load_checkpoint` returns the saved state.
+
+        Raises:
+            UserError: another process is writing into ``output_dir`` (it holds ``run.lock``, see
+                :mod:`spinup_lite.utils.run_lock`), or ``resume`` is asked for without a checkpoint.
         """
         self.output_dir = output_dir or "/tmp/experiments/%i" % int(time.time())
         self.exp_name = exp_name
@@ -200,18 +251,26 @@ class Logger:
         self.log_headers = []
         self.log_current_row = {}
         self._saver = None
+        self._run_lock = None
         if parallel.proc_id() != 0:
             return
         os.makedirs(self.output_dir, exist_ok=True)
+        # Held as long as this logger lives (None when the launcher holds it for this process).
+        self._run_lock = run_lock.lock_run_dir(self.output_dir)
         path = osp.join(self.output_dir, output_fname)
         if resume:
             if not osp.exists(osp.join(self.output_dir, "pyt_save", "checkpoint.pt")):
                 raise UserError("cannot resume: %s has no pyt_save/checkpoint.pt; start a new run instead"
                                 % self.output_dir)
-            if osp.exists(path) and osp.getsize(path) > 0:
+            header = ""
+            if osp.exists(path):
                 with open(path) as f:
-                    self.log_headers = f.readline().rstrip("\n").split("\t")
+                    header = f.readline()
+            if header.endswith("\n"):
+                self.log_headers = header.rstrip("\n").split("\t")
                 self.first_row = False
+            elif header:
+                _write_lines(path, [])  # a header cut short has no row after it: start the file again
         elif osp.exists(path) and osp.getsize(path) > 0:
             print(colorize("Warning: %s already exists; it will be overwritten. Use a new exp_name or "
                            "data_dir to keep it, or resume=True to continue it." % path, "yellow", bold=True))
@@ -353,14 +412,18 @@ class Logger:
     def load_checkpoint(self, env=None):
         """Return the state saved by :meth:`save_checkpoint` (RNG states already restored), or None.
 
-        Returns None unless the logger was made with ``resume=True``. Rows of the diagnostics file written
-        after the checkpoint (a crash between the two) are dropped, so that epoch is simply run again.
+        Returns None unless the logger was made with ``resume=True``. The diagnostics file is then cut back
+        to the rows of the epochs the checkpoint covers (see :meth:`_rewind_progress`), so that the epochs
+        after it are simply run again and logged once.
+
+        Raises:
+            UserError: the checkpoint is missing or damaged.
         """
         if not self.resume:
             return None
         path = osp.join(self.output_dir, "pyt_save", "checkpoint.pt")
         try:
-            state = torch.load(path, weights_only=True)
+            state = load_torch_file(path, DAMAGED_CHECKPOINT_ADVICE)
         except FileNotFoundError:
             raise UserError("cannot resume: %s does not exist (and each process needs to read it)" % path)
         all_rng = state.pop("rng_per_process")
@@ -371,20 +434,38 @@ class Logger:
                      "restart from the saved ones of process 0." % (len(all_rng), parallel.num_procs()),
                      color="yellow")
             _set_rng_state(all_rng[0], env)
-        if parallel.proc_id() == 0 and self.output_file is not None and "Epoch" in self.log_headers:
-            self._drop_rows_after(state["epoch"])
+        if parallel.proc_id() == 0 and self.output_file is not None:
+            self._rewind_progress(int(state["epoch"]))
         self.log("Resuming from the end of epoch %d" % state["epoch"], color="cyan")
         return state
 
-    def _drop_rows_after(self, epoch):
+    def _rewind_progress(self, epoch):
+        """Keep in the diagnostics file exactly the rows of epochs ``<= epoch`` (the checkpoint's).
+
+        A row is kept only if it is whole: it ends with a newline and has one cell per header column. That
+        drops a last row cut short by a crash while it was written (whose Epoch cell may read ``1`` for
+        ``12``), and, when there is an ``Epoch`` column, every row of an epoch after the checkpoint's. The
+        file is rewritten atomically (a crash now leaves the old one), then reopened for appending.
+        """
         path = self.output_file.name
         self.output_file.close()
         with open(path) as f:
             lines = f.readlines()
-        column = self.log_headers.index("Epoch")
-        kept = lines[:1] + [ln for ln in lines[1:] if ln.strip() and float(ln.split("\t")[column]) <= epoch]
-        with open(path, "w") as f:
-            f.writelines(kept)
+        column = self.log_headers.index("Epoch") if "Epoch" in self.log_headers else None
+        kept = lines[:1]
+        for line in lines[1:]:
+            cells = line.rstrip("\n").split("\t")
+            if not line.endswith("\n") or len(cells) != len(self.log_headers):
+                continue
+            if column is not None:
+                try:
+                    if float(cells[column]) > epoch:
+                        continue
+                except ValueError:
+                    continue
+            kept.append(line)
+        if kept != lines:
+            _write_lines(path, kept)
         self.output_file = open(path, "a")
 
 
@@ -460,15 +541,29 @@ def load_actor_critic(run_dir, itr="last"):
     else:
         name = "model%d.pt" % int(itr)
     weights = osp.join(save_dir, name)
+    snapshots = sorted((f for f in os.listdir(save_dir) if f.startswith("model") and f.endswith(".pt")),
+                       key=lambda f: (len(f), f))
     if not osp.exists(weights):
-        raise UserError("%s does not exist; saved snapshots are: %s" % (
-            weights, ", ".join(sorted(f for f in os.listdir(save_dir) if f.startswith("model") and f.endswith(".pt"))) or "none"))
-    with open(info_path) as f:
-        info = json.load(f)
-    ac_kwargs = dict(info["ac_kwargs"])
+        raise UserError("%s does not exist; saved snapshots are: %s" % (weights, ", ".join(snapshots) or "none"))
+    try:
+        with open(info_path) as f:
+            info = json.load(f)
+        ac_kwargs = dict(info["ac_kwargs"])
+        class_path, spaces_json = info["actor_critic"], (info["observation_space"], info["action_space"])
+    except (ValueError, KeyError, TypeError) as err:
+        raise UserError("%s is damaged (%s), so the network cannot be rebuilt; train the run again"
+                        % (info_path, " ".join(str(err).split())))
+    others = [f for f in snapshots if f != name]
+    advice = ("load another snapshot instead (test_policy --itr N, or load_policy(..., itr=N); saved: %s), or "
+              "train the run again" % ", ".join(others)) if others else "train the run again"
+    state_dict = load_torch_file(weights, advice)
     if isinstance(ac_kwargs.get("activation"), str):
         ac_kwargs["activation"] = import_dotted(ac_kwargs["activation"])
-    ac_class = import_dotted(info["actor_critic"])
-    ac = ac_class(space_from_json(info["observation_space"]), space_from_json(info["action_space"]), **ac_kwargs)
-    ac.load_state_dict(torch.load(weights, weights_only=True))
+    ac_class = import_dotted(class_path)
+    ac = ac_class(space_from_json(spaces_json[0]), space_from_json(spaces_json[1]), **ac_kwargs)
+    try:
+        ac.load_state_dict(state_dict)
+    except (RuntimeError, TypeError, AttributeError) as err:
+        raise UserError("%s does not fit the network described in %s (%s); %s"
+                        % (weights, info_path, " ".join(str(err).split())[:200], advice))
     return ac.eval()

@@ -2,7 +2,9 @@
 
 * :func:`setup_logger_kwargs` decides where a run saves its results.
 * :func:`call_experiment` runs one training function in a fresh Python subprocess (so nothing leaks from one
-  run into the next), after writing ``launch.json`` so that the run can be resumed later.
+  run into the next), after writing ``launch.json`` so that the run can be resumed later. The call is checked
+  before anything is created; the subprocess dies with its launcher, and the run folder is locked against a
+  second writer while it runs.
 * :class:`ExperimentGrid` runs every combination of the hyperparameter values you give it, one after the
   other, and names each run after the values that differ.
 
@@ -28,6 +30,7 @@ import time
 import zlib
 
 from spinup_lite import user_config
+from spinup_lite.utils import checks, run_lock
 from spinup_lite.utils.errors import UserError
 
 LAUNCH_FILE = "launch.json"
@@ -76,6 +79,23 @@ def setup_logger_kwargs(exp_name, seed=None, data_dir=None, datestamp=False):
         relative_path = osp.join(outer, "%s%s_s%s" % (inner_prefix, exp_name, seed))
     data_dir = osp.expanduser(data_dir if data_dir is not None else user_config.DEFAULT_DATA_DIR)
     return dict(output_dir=osp.join(data_dir, relative_path), exp_name=exp_name)
+
+
+def check_output_dir(output_dir):
+    """Raise UserError unless ``output_dir`` is a folder, or can be made one, that this user can write in.
+
+    Nothing is created: the check walks up to the first part of the path that exists, which must be a
+    folder (not a file) with write permission.
+    """
+    existing = osp.abspath(output_dir)
+    while not osp.lexists(existing) and osp.dirname(existing) != existing:
+        existing = osp.dirname(existing)
+    if not osp.isdir(existing):
+        raise UserError("cannot save the run in %s: %s is a file, not a folder; move it away, or choose another "
+                        "--data_dir or --exp_name" % (output_dir, existing))
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise UserError("cannot save the run in %s: the folder %s is not writable by you; choose a --data_dir "
+                        "you can write to" % (output_dir, existing))
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -228,8 +248,13 @@ def _subprocess_env():
 def call_experiment(exp_name, thunk, seed=0, num_cpu=1, data_dir=None, datestamp=False, **kwargs):
     """Run ``thunk(seed=seed, logger_kwargs=..., **kwargs)`` in a fresh Python subprocess.
 
-    Before the run, a banner shows the name, the output folder and the kwargs, and ``launch.json`` is
-    written into the output folder. After it, a second banner says how to watch and plot the result.
+    First the call is checked without creating anything: the arguments of spinup_lite's algorithms and the
+    environment's spaces (:func:`spinup_lite.utils.checks.check_training_call`) and the output folder
+    (:func:`check_output_dir`). Then the output folder is locked (``run.lock``, see
+    :mod:`spinup_lite.utils.run_lock`) for as long as the subprocess runs, a banner shows the name, the
+    output folder and the kwargs, and ``launch.json`` is written into the output folder. After the run, a
+    second banner says how to watch and plot the result. The subprocess dies with this process: killing the
+    launcher stops the training.
 
     ``env_name`` is special: if it is one of the kwargs, the thunk gets ``env_fn`` instead, a function that
     calls ``gymnasium.make(env_name)`` (inside the subprocess). ``logger_kwargs``, when not given, comes from
@@ -251,6 +276,8 @@ def call_experiment(exp_name, thunk, seed=0, num_cpu=1, data_dir=None, datestamp
         str: the output folder of the run.
 
     Raises:
+        UserError: the call cannot work (bad arguments, spaces or output folder), or another process is
+            writing into the output folder; nothing was created or started.
         ExperimentFailed: the subprocess exited with an error (after printing its own message).
     """
     num_cpu = resolve_num_cpu(num_cpu)
@@ -258,8 +285,33 @@ def call_experiment(exp_name, thunk, seed=0, num_cpu=1, data_dir=None, datestamp
     if "logger_kwargs" not in kwargs:
         kwargs["logger_kwargs"] = setup_logger_kwargs(exp_name, seed, data_dir, datestamp)
     output_dir = kwargs["logger_kwargs"]["output_dir"]
+    checks.check_training_call(thunk, {key: value for key, value in kwargs.items() if key != "logger_kwargs"},
+                               num_cpu)
+    check_output_dir(output_dir)
 
+    lock = run_lock.lock_run_dir(output_dir)
+    try:
+        _run_in_subprocess(exp_name, thunk, num_cpu, output_dir, kwargs)
+    finally:
+        if lock is not None:
+            lock.release()
+
+    folder = shlex.quote(output_dir)
+    _banner(["Finished experiment %s; its results are in %s" % (exp_name, output_dir),
+             "",
+             "Watch the trained agent:  python -m spinup_lite.run test_policy %s" % folder,
+             "Plot the learning curve:  python -m spinup_lite.run plot %s" % folder,
+             "Train it for longer:      python -m spinup_lite.run --resume %s --epochs N" % folder],
+            color="green")
+    return output_dir
+
+
+def _run_in_subprocess(exp_name, thunk, num_cpu, output_dir, kwargs):
+    """The part of :func:`call_experiment` that runs while the lock of ``output_dir`` is held."""
     from spinup_lite.utils.logx import convert_json
+    from spinup_lite.utils.run_entrypoint import PARENT_PID_ENV
+
+    seed = kwargs["seed"]
     shown = {key: value for key, value in kwargs.items() if key != "logger_kwargs"}
     _banner(["Running experiment: %s" % exp_name,
              "Results go to:      %s" % output_dir,
@@ -280,20 +332,15 @@ def call_experiment(exp_name, thunk, seed=0, num_cpu=1, data_dir=None, datestamp
 
     command = [sys.executable, "-m", "spinup_lite.utils.run_entrypoint", "--num_cpu", str(num_cpu),
                _encode_thunk(thunk_with_env)]
-    returncode = subprocess.run(command, env=_subprocess_env()).returncode
+    # The subprocess must not outlive this process (PARENT_PID_ENV), and this process holds the folder's
+    # lock for it (HELD_BY_LAUNCHER_ENV), so its logger does not try to take the lock a second time.
+    env = dict(_subprocess_env(), **{PARENT_PID_ENV: str(os.getpid()),
+                                     run_lock.HELD_BY_LAUNCHER_ENV: osp.realpath(output_dir)})
+    returncode = subprocess.run(command, env=env).returncode
     if returncode != 0:
         failure = ExperimentFailed(exp_name, output_dir, returncode)
         print("spinup_lite: error: %s" % failure, file=sys.stderr, flush=True)
         raise failure
-
-    folder = shlex.quote(output_dir)
-    _banner(["Finished experiment %s; its results are in %s" % (exp_name, output_dir),
-             "",
-             "Watch the trained agent:  python -m spinup_lite.run test_policy %s" % folder,
-             "Plot the learning curve:  python -m spinup_lite.run plot %s" % folder,
-             "Train it for longer:      python -m spinup_lite.run --resume %s --epochs N" % folder],
-            color="green")
-    return output_dir
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -454,12 +501,15 @@ class ExperimentGrid:
     def run(self, thunk, num_cpu=1, data_dir=None, datestamp=False):
         """Run every variant with :func:`call_experiment`, one after another.
 
+        All variants are checked (as :func:`call_experiment` checks one) before the first one starts.
+
         Args:
             thunk (callable or str): the training function, or the name of a grid parameter whose values
                 are training functions.
             num_cpu (int or 'auto'), data_dir (str), datestamp (bool): as in :func:`call_experiment`.
 
         Raises:
+            UserError: a variant cannot work, or its folder is in use; nothing was started.
             ExperimentFailed: a run failed; the runs after it are not started.
         """
         if isinstance(thunk, str) and thunk not in self.keys:
@@ -467,13 +517,22 @@ class ExperimentGrid:
                             "whose values are functions" % thunk)
         if not isinstance(thunk, str) and not callable(thunk):
             raise UserError("thunk must be a function (or the name of a grid parameter), got %r" % (thunk,))
-        self.print()
+        processes = resolve_num_cpu(num_cpu)
         variants = self.variants()
         names = [self.variant_name(variant) for variant in variants]
         if not all(names):
             raise UserError("some runs would have an empty name; give the ExperimentGrid a name")
         self._check_shorthands()
         self._check_distinct_folders(variants, names)
+        # Every run is checked before the first one starts (or anything is printed or created), so that a
+        # mistake in the last variant does not show up hours later.
+        calls = [self._call_of(thunk, variant) for variant in variants]
+        for (function, kwargs), name in zip(calls, names):
+            checks.check_training_call(function, kwargs, processes)
+            output_dir = setup_logger_kwargs(name, kwargs.get("seed", 0), data_dir, datestamp)["output_dir"]
+            check_output_dir(output_dir)
+            run_lock.check_not_locked(output_dir)
+        self.print()
         unique_names = sorted(set(names))
         print("The runs are saved under these names (each once per seed):\n" +
               "\n".join("  " + name for name in unique_names), flush=True)
@@ -483,11 +542,7 @@ class ExperimentGrid:
             print("Launching %d runs in %g seconds; press Ctrl-C to stop." % (len(variants), wait), flush=True)
             time.sleep(wait)
 
-        for index, (variant, name) in enumerate(zip(variants, names)):
-            kwargs = dict(variant)
-            function = kwargs.pop(thunk) if isinstance(thunk, str) else thunk
-            if not callable(function):
-                raise UserError("the value %r of the grid parameter %s is not a function" % (function, thunk))
+        for index, ((function, kwargs), name) in enumerate(zip(calls, names)):
             try:
                 call_experiment(name, function, num_cpu=num_cpu, data_dir=data_dir, datestamp=datestamp, **kwargs)
             except ExperimentFailed:
@@ -496,6 +551,15 @@ class ExperimentGrid:
                     print("spinup_lite: the %d run(s) after it in the grid were not started" % left,
                           file=sys.stderr, flush=True)
                 raise
+
+    @staticmethod
+    def _call_of(thunk, variant):
+        """``(function, kwargs)`` of one variant: ``thunk`` itself, or the variant's value of it."""
+        kwargs = dict(variant)
+        function = kwargs.pop(thunk) if isinstance(thunk, str) else thunk
+        if not callable(function):
+            raise UserError("the value %r of the grid parameter %s is not a function" % (function, thunk))
+        return function, kwargs
 
     def _check_shorthands(self):
         """Parameters that appear in run names must not share a shorthand (``train_pi_iters`` and

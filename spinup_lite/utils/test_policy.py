@@ -31,6 +31,8 @@ import json
 import os
 import os.path as osp
 import sys
+import tempfile
+import time
 
 import numpy as np
 import torch
@@ -86,6 +88,9 @@ def _normalize_itr(itr):
 
 def load_get_action(run_dir, itr="last", deterministic=False):
     """Load the saved actor-critic and wrap it as ``get_action(obs: np.ndarray) -> np.ndarray``.
+
+    The action is the policy's own, not yet clipped to the action bounds: :func:`run_policy` clips it
+    (see :func:`action_for_env`), as training does, when it steps the environment.
 
     Args:
         run_dir (str): the run folder.
@@ -240,9 +245,37 @@ class VideoRecorder:
 # Running
 # ----------------------------------------------------------------------------------------------------------
 
+def default_log_dir():
+    """A new folder for the log of test episodes: ``<tmp>/experiments/test_policy-<time>-<pid>``.
+
+    One per process and second, because a Logger locks its folder and two evaluations may start together.
+    """
+    return osp.join(tempfile.gettempdir(), "experiments", "test_policy-%d-%d" % (int(time.time()), os.getpid()))
+
+
+def action_for_env(action_space):
+    """The function that turns a policy's action into the one given to ``env.step``.
+
+    For a ``Box`` space, ``np.clip(action, low, high)``: exactly what the on-policy training loop
+    (:func:`spinup_lite.algos.on_policy.collect_epoch`) sends to the environment. Any other action goes
+    through unchanged.
+    """
+    from gymnasium import spaces
+
+    if not isinstance(action_space, spaces.Box):
+        return lambda action: action
+    low, high = action_space.low, action_space.high
+    return lambda action: np.clip(action, low, high)
+
+
 def run_policy(env, get_action, max_ep_len=None, num_episodes=100, render=True, video=None, seed=None,
                output_dir=None):
     """Run ``num_episodes`` episodes of ``get_action`` in ``env``, print and log their returns.
+
+    Actions for a ``Box`` action space are clipped to its bounds before ``env.step``, as the training loop
+    of VPG, TRPO and PPO does: their Gaussian policies are unbounded, and an environment whose cost uses the
+    raw action (MuJoCo's control cost) would otherwise score the policy below its training returns. The
+    actions of DDPG, TD3 and SAC are within the bounds already, so for them the clip changes nothing.
 
     Args:
         env: a Gymnasium environment. Its render mode was fixed when it was made: 'human' shows a window
@@ -257,8 +290,8 @@ def run_policy(env, get_action, max_ep_len=None, num_episodes=100, render=True, 
             made with ``render_mode='rgb_array'``.
         seed (int or None): seed for the first ``env.reset``, the action space and torch (stochastic
             policies), for a repeatable run.
-        output_dir (str or None): where the logger writes the test episodes' progress.txt (None:
-            ``/tmp/experiments/<time>``).
+        output_dir (str or None): where the logger writes the test episodes' progress.txt (None: a new
+            folder ``experiments/test_policy-<time>-<pid>`` in the system's temporary folder).
 
     Returns:
         ``(returns, lengths)``: lists of the episodes' total rewards and numbers of steps.
@@ -284,7 +317,8 @@ def run_policy(env, get_action, max_ep_len=None, num_episodes=100, render=True, 
     if seed is not None:
         torch.manual_seed(seed)
         env.action_space.seed(seed)
-    logger = EpochLogger(output_dir=output_dir)
+    logger = EpochLogger(output_dir=output_dir or default_log_dir())
+    to_env = action_for_env(env.action_space)
     returns, lengths = [], []
     obs, _ = env.reset(seed=seed)
     episode_return, episode_length = 0.0, 0
@@ -292,7 +326,7 @@ def run_policy(env, get_action, max_ep_len=None, num_episodes=100, render=True, 
         recorder.add(env.render())
     try:
         while len(returns) < num_episodes:
-            obs, reward, terminated, truncated, _ = env.step(get_action(obs))
+            obs, reward, terminated, truncated, _ = env.step(to_env(get_action(obs)))
             episode_return += float(reward)
             episode_length += 1
             if recorder is not None:

@@ -206,3 +206,101 @@ def test_checkpoint_write_is_atomic(tmp_path, monkeypatch):
     monkeypatch.undo()
     state = torch.load(os.path.join(tmp_path, "pyt_save", "checkpoint.pt"), weights_only=True)
     assert state["epoch"] == 0
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Resuming after a crash in the middle of a row; damaged checkpoints
+# ----------------------------------------------------------------------------------------------------------
+
+def _progress_lines(path):
+    with open(path) as f:
+        return f.read().split("\n")
+
+
+@pytest.mark.parametrize("fragment", ["1", "12\t", "12\t3.5\t1.0", "12\t3.5\t1.0\t6.0\t1.0\t12"])
+def test_resume_drops_a_row_cut_short_and_keeps_exactly_the_checkpointed_epochs(tmp_path, fragment):
+    """The crash hit while epoch 12's row was written: its fragment, whatever is left of it, is dropped.
+
+    A fragment ``1`` would read as epoch 1, and the full-length one has every cell but no newline."""
+    logger = EpochLogger(output_dir=str(tmp_path))
+    log_epochs(logger, 12)
+    logger.save_checkpoint(dict(epoch=11))
+    logger.output_file.write(fragment)
+    logger.output_file.flush()
+
+    resumed = EpochLogger(output_dir=str(tmp_path), resume=True)
+    assert resumed.load_checkpoint()["epoch"] == 11
+    header, rows = read_progress(tmp_path / "progress.txt")
+    assert [int(r[0]) for r in rows] == list(range(12))
+    log_epochs(resumed, 2, start=12)
+    lines = _progress_lines(tmp_path / "progress.txt")
+    assert lines[-1] == ""  # ends with a newline
+    cells = [line.split("\t") for line in lines[1:-1]]
+    assert all(len(row) == len(header) for row in cells)
+    assert [int(row[0]) for row in cells] == list(range(14))
+
+
+def test_resume_with_a_header_cut_short_starts_the_file_again(tmp_path):
+    logger = EpochLogger(output_dir=str(tmp_path))
+    logger.save_checkpoint(dict(epoch=0))
+    with open(tmp_path / "progress.txt", "w") as f:
+        f.write("Epoch\tAverageEp")
+    resumed = EpochLogger(output_dir=str(tmp_path), resume=True)
+    resumed.load_checkpoint()
+    log_epochs(resumed, 1, start=1)
+    header, rows = read_progress(tmp_path / "progress.txt")
+    assert header == ["Epoch", "AverageEpRet", "StdEpRet", "MaxEpRet", "MinEpRet", "EpLen"]
+    assert [int(r[0]) for r in rows] == [1]
+
+
+def test_the_rewrite_of_progress_is_atomic(tmp_path, monkeypatch):
+    logger = EpochLogger(output_dir=str(tmp_path))
+    log_epochs(logger, 2)
+    logger.save_checkpoint(dict(epoch=0))
+    before = (tmp_path / "progress.txt").read_text()
+
+    def crash(src, dst):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(os, "replace", crash)
+    with pytest.raises(KeyboardInterrupt):
+        EpochLogger(output_dir=str(tmp_path), resume=True).load_checkpoint()
+    assert (tmp_path / "progress.txt").read_text() == before
+
+
+@pytest.mark.parametrize("how", ["truncated", "garbage"])
+def test_a_damaged_checkpoint_is_a_user_error_naming_it(tmp_path, how):
+    logger = EpochLogger(output_dir=str(tmp_path))
+    logger.save_checkpoint(dict(epoch=0, buf=np.zeros(1000, dtype=np.float32)))
+    path = os.path.join(str(tmp_path), "pyt_save", "checkpoint.pt")
+    data = open(path, "rb").read()
+    with open(path, "wb") as f:
+        f.write(data[: len(data) // 2] if how == "truncated" else b"\x00garbage" * 10)
+    for check in (lambda: logx.check_torch_file(path, "do X"),
+                  lambda: EpochLogger(output_dir=str(tmp_path), resume=True).load_checkpoint()):
+        with pytest.raises(UserError) as caught:
+            check()
+        assert path + " is damaged" in str(caught.value)
+    assert "start it over" in str(caught.value)
+
+
+# ----------------------------------------------------------------------------------------------------------
+# The run folder's lock
+# ----------------------------------------------------------------------------------------------------------
+
+def test_loggers_of_one_process_share_the_lock_and_another_process_is_refused(tmp_path):
+    import subprocess
+    import sys
+
+    first = EpochLogger(output_dir=str(tmp_path))
+    again = EpochLogger(output_dir=str(tmp_path), resume=False)  # same process: shares the lock
+    assert first._run_lock is again._run_lock
+    with open(tmp_path / "run.lock") as f:
+        assert f.readline().strip() == str(os.getpid())
+    other = subprocess.run(
+        [sys.executable, "-c", "import sys\nfrom spinup_lite.utils.logx import Logger\n"
+         "from spinup_lite.utils.errors import UserError\n"
+         "try:\n    Logger(output_dir=sys.argv[1])\nexcept UserError as err:\n    print(err); sys.exit(2)\n",
+         str(tmp_path)], capture_output=True, text=True, timeout=120)
+    assert other.returncode == 2, other.stderr
+    assert "is in use: process %d" % os.getpid() in other.stdout and "kill %d" % os.getpid() in other.stdout

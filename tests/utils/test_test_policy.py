@@ -36,10 +36,8 @@ def _fresh_call_record():
 
 @pytest.fixture(autouse=True)
 def _test_episodes_log_to_tmp(tmp_path, monkeypatch):
-    """run_policy's own logger writes to /tmp/experiments/<time> by default; keep tests inside tmp_path."""
-    real_logger = tp.EpochLogger
-    monkeypatch.setattr(tp, "EpochLogger",
-                        lambda output_dir=None: real_logger(output_dir=output_dir or str(tmp_path / "test_log")))
+    """run_policy's own logger writes to <tmp>/experiments/... by default; keep tests inside tmp_path."""
+    monkeypatch.setattr(tp, "default_log_dir", lambda: str(tmp_path / "test_log"))
 
 
 def read_progress(path):
@@ -279,3 +277,117 @@ def test_end_to_end_on_a_real_ppo_run(tmp_path):
     assert line.get_label() == "ppo_e2e"
     assert list(line.get_xdata()) == [200]
     assert (tmp_path / "ppo.png").read_bytes()[:4] == b"\x89PNG"
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Actions are clipped to a Box's bounds where training clips them
+# ----------------------------------------------------------------------------------------------------------
+
+class _RecordingBoxEnv:
+    """A 5-step env with actions in [-1, 2] x [0, 0.5] that records every action ``step`` receives."""
+
+    def __init__(self):
+        import gymnasium as gym
+
+        self.action_space = gym.spaces.Box(np.array([-1.0, 0.0], dtype=np.float32),
+                                           np.array([2.0, 0.5], dtype=np.float32))
+        self.observation_space = gym.spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
+        self.render_mode, self.metadata, self.received, self.steps = None, {}, [], 0
+
+    def reset(self, seed=None, options=None):
+        self.steps = 0
+        return np.zeros(3, dtype=np.float32), {}
+
+    def step(self, action):
+        self.received.append(np.array(action, copy=True))
+        self.steps += 1
+        return np.zeros(3, dtype=np.float32), 0.0, self.steps >= 5, False, {}
+
+
+def test_box_actions_reach_the_env_clipped_like_in_training(tmp_path):
+    """run_policy sends the env what on_policy.collect_epoch sends it: the raw action clipped to the bounds."""
+    from spinup_lite.algos import on_policy
+
+    raw = [np.array([5.0, -3.0]), np.array([-7.5, 0.25]), np.array([1.0, 9.0]), np.array([0.0, 0.0])]
+    policy = iter(raw * 2)
+    env = _RecordingBoxEnv()
+    tp.run_policy(env, lambda obs: next(policy), num_episodes=1, max_ep_len=4, render=False,
+                  output_dir=str(tmp_path / "log"))
+    expected = [np.clip(a, env.action_space.low, env.action_space.high) for a in raw]
+    np.testing.assert_array_equal(np.array(env.received), np.array(expected))
+    assert [list(a) for a in expected] == [[2.0, 0.0], [-1.0, 0.25], [1.0, 0.5], [0.0, 0.0]]
+
+    # The training loop clips the same way: a real Gaussian actor-critic, widened so that most of its
+    # actions fall outside the bounds; the env receives the buffer's raw actions, clipped.
+    from spinup_lite.algos.vpg.core import MLPActorCritic
+
+    torch.manual_seed(0)
+    training_env = _RecordingBoxEnv()
+    ac = MLPActorCritic(training_env.observation_space, training_env.action_space, hidden_sizes=(4,))
+    with torch.no_grad():
+        ac.pi.log_std.fill_(2.0)  # std of about 7 around bounds of width 3 and 0.5
+    buf = on_policy.GAEBuffer((3,), (2,), size=20)
+    on_policy.collect_epoch(training_env, ac, buf, tp.EpochLogger(output_dir=str(tmp_path / "train")), 20)
+    raw_training = buf.act_buf.astype(np.float64)
+    assert sum(not training_env.action_space.contains(a) for a in buf.act_buf) > 10
+    np.testing.assert_allclose(np.array(training_env.received),
+                               np.clip(raw_training, training_env.action_space.low, training_env.action_space.high),
+                               rtol=0, atol=1e-6)
+
+    # And run_policy, given those very actions, sends the env the very same values.
+    replay = iter(list(raw_training))
+    evaluation_env = _RecordingBoxEnv()
+    tp.run_policy(evaluation_env, lambda obs: next(replay), num_episodes=4, render=False,
+                  output_dir=str(tmp_path / "log2"))
+    np.testing.assert_allclose(np.array(evaluation_env.received), np.array(training_env.received), rtol=0, atol=1e-6)
+
+
+def test_discrete_actions_are_not_changed(cartpole_run, tmp_path):
+    env, get_action = tp.load_policy(cartpole_run)
+    sent = []
+    real_step = env.step
+    env.step = lambda action: (sent.append(action), real_step(action))[1]
+    tp.run_policy(env, lambda obs: np.int64(1), num_episodes=1, render=False, output_dir=str(tmp_path / "log"))
+    assert sent and all(type(a) is np.int64 and a == 1 for a in sent)
+
+
+# ----------------------------------------------------------------------------------------------------------
+# A damaged model file is one line that says what to do
+# ----------------------------------------------------------------------------------------------------------
+
+def _damage(path, how):
+    data = open(path, "rb").read()
+    with open(path, "wb") as f:
+        f.write(data[:len(data) // 2] if how == "truncated" else b"not a torch file at all")
+
+
+@pytest.mark.parametrize("how", ["truncated", "garbage"])
+def test_damaged_model_file_names_it_and_the_other_snapshots(cartpole_run, how, capsys):
+    from spinup_lite import run
+
+    _damage(osp.join(cartpole_run, "pyt_save", "model.pt"), how)
+    with pytest.raises(UserError) as caught:
+        tp.load_policy(cartpole_run)
+    message = str(caught.value)
+    assert osp.join(cartpole_run, "pyt_save", "model.pt") + " is damaged" in message
+    assert "model3.pt" in message and "--itr" in message
+    # The command: one line on stderr, exit 2; the earlier snapshot it suggests does load.
+    assert run.main(["test_policy", cartpole_run, "-n", "1", "-nr"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("spinup_lite: error: ") and "model.pt is damaged" in err
+    assert run.main(["test_policy", cartpole_run, "-n", "1", "-nr", "--itr", "3"]) == 0
+
+
+def test_damaged_only_snapshot_says_train_again(tmp_path):
+    run_dir = str(tmp_path / "single_s0")
+    fake_run.write_policy_run(run_dir, "CartPole-v1")
+    _damage(osp.join(run_dir, "pyt_save", "model.pt"), "truncated")
+    with pytest.raises(UserError, match="model.pt is damaged .*; train the run again"):
+        tp.load_policy(run_dir)
+
+
+def test_damaged_model_info_json(cartpole_run):
+    with open(osp.join(cartpole_run, "pyt_save", "model_info.json"), "w") as f:
+        f.write('{"actor_critic": "fake_run.FakeActorCr')
+    with pytest.raises(UserError, match="model_info.json is damaged"):
+        tp.load_policy(cartpole_run)
