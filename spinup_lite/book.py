@@ -90,9 +90,12 @@ def book_data(name: str) -> Path:
 
 
 def _package_fingerprint() -> str:
-    """A hash of every source file of spinup_lite: a run made by older code is never reused."""
+    """A hash of the source files of spinup_lite that training runs (all but the autograder and the
+    stand-alone examples): a run made by older code is never reused."""
     digest = hashlib.sha256()
     for path in sorted(PACKAGE_DIR.rglob("*.py")):
+        if path.relative_to(PACKAGE_DIR).parts[0] in ("grade", "examples"):
+            continue
         digest.update(str(path.relative_to(PACKAGE_DIR)).encode())
         digest.update(path.read_bytes())
     return digest.hexdigest()
