@@ -140,6 +140,7 @@ def train_once(name: str, train: Callable, env_id: str, quiet: bool = False, **k
     processes asking for the same run at once (the en and zh notebooks) train it once: the second waits.
     """
     import gymnasium as gym
+    import torch
 
     call = {"train": f"{train.__module__}.{train.__qualname__}", "env_id": env_id,
             "kwargs": {key: repr(value) for key, value in sorted(kwargs.items())},
@@ -159,9 +160,14 @@ def train_once(name: str, train: Callable, env_id: str, quiet: bool = False, **k
         run_dir.mkdir(parents=True)
         with open(log_file, "w", encoding="utf-8") as log:
             out = log if quiet else _Tee(sys.stdout, log)
-            with contextlib.redirect_stdout(out):
-                train(lambda: gym.make(env_id),
-                      logger_kwargs=dict(output_dir=str(run_dir), exp_name=name), **kwargs)
+            threads = torch.get_num_threads()
+            torch.set_num_threads(1)  # the page's networks are small: one thread is faster and steadier
+            try:
+                with contextlib.redirect_stdout(out):
+                    train(lambda: gym.make(env_id),
+                          logger_kwargs=dict(output_dir=str(run_dir), exp_name=name), **kwargs)
+            finally:
+                torch.set_num_threads(threads)
         done_file.write_text(json.dumps({"key": key, **call}, indent=1))
     return run_dir
 

@@ -37,7 +37,9 @@ export MUJOCO_GL="${MUJOCO_GL:-egl}"
 log="$out/build.log"
 set +e
 jupyter-book build . --toc "$toc" --path-output "$out" -n --keep-going 2>&1 | tee "$log" | grep -v "^\s*$" | tail -n 40
+status=${PIPESTATUS[0]}
 set -e
+[ "$status" -eq 0 ] || { echo; echo "==== jupyter-book failed (exit $status): see $log"; exit 1; }
 # Every warning except a link to a chapter outside this partial build is an error.
 problems=$(grep -E "WARNING|ERROR" "$log" | grep -v -E "unknown document|toctree contains reference to|undefined label|IPKernelApp" || true)
 if [ -n "$problems" ]; then

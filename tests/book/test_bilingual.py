@@ -48,7 +48,10 @@ def code_cells(chapter: Path) -> list[str]:
 
 def fenced_blocks(chapter: Path) -> list[tuple[str, str]]:
     """(language, content) of every fenced code block in the Markdown text, e.g. ("bash", "pip ...")."""
-    return [(token.info.strip(), token.content) for token in markdown_tokens(chapter) if token.type == "fence"]
+    # An {eval-rst} block holds the English page's autodoc (prose, from the docstrings); its Chinese twin is a
+    # table of arguments, checked against the signature by test_argument_tables.py instead.
+    return [(token.info.strip(), token.content) for token in markdown_tokens(chapter)
+            if token.type == "fence" and token.info.strip() != "{eval-rst}"]
 
 
 def toc_chapters_by_language() -> dict[str, list[str]]:
