@@ -18,4 +18,5 @@ FORCE_DATESTAMP = False
 DEFAULT_SHORTHAND = True
 
 # Seconds to wait, after printing the list of experiments, before launching a grid (time to press Ctrl-C).
+# SPINUP_LITE_WAIT=SECONDS overrides it (the book's pages set it to 0).
 WAIT_BEFORE_LAUNCH = 5
