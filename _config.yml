@@ -86,12 +86,11 @@ sphinx:
     # warn on every citation (undefined keys are still reported, by sphinxcontrib-bibtex). Without the
     # transition setting a page ending in its bibliography ends in a transition, which docutils rejects.
     suppress_warnings: ["myst.footnote"]
-    # napoleon turns "(callable)" in a docstring into a class reference, and docstrings name classes of the
-    # package that no page documents with autodoc: neither is a broken link a reader would meet.
-    nitpick_ignore:
-      - ["py:class", "callable"]
+    # Docstrings are written for the terminal as much as for autodoc: napoleon turns their types
+    # ("callable", "list of (x, y) pairs", torch.nn.Module) into references, and they name helpers no page
+    # documents. Those Python cross-references are not checked; links between pages still are (-n).
     nitpick_ignore_regex:
-      - ["py:class", "spinup_lite\\..*"]
+      - ["py:(class|exc|func|meth|mod|data|attr|obj)", ".*"]
     myst_footnote_transition: false
     # Serve MathJax 3 from the build itself (copied from the npm package by scripts/book/fetch_mathjax.sh):
     # the default CDN cannot be reached in CI. Relative to _static/.

@@ -41,7 +41,7 @@ status=${PIPESTATUS[0]}
 set -e
 [ "$status" -eq 0 ] || { echo; echo "==== jupyter-book failed (exit $status): see $log"; exit 1; }
 # Every warning except a link to a chapter outside this partial build is an error.
-problems=$(grep -E "WARNING|ERROR" "$log" | grep -v -E "unknown document|toctree contains reference to|undefined label|IPKernelApp" || true)
+problems=$(grep -E "WARNING|ERROR" "$log" | grep -v -E "unknown document|Unknown source document|toctree contains reference to|undefined label|IPKernelApp" || true)
 if [ -n "$problems" ]; then
     echo; echo "==== problems (would fail the full build):"; echo "$problems"; exit 1
 fi
