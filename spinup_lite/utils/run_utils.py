@@ -5,8 +5,11 @@
   run into the next), after writing ``launch.json`` so that the run can be resumed later. The call is checked
   before anything is created; the subprocess dies with its launcher, and the run folder is locked against a
   second writer while it runs.
-* :class:`ExperimentGrid` runs every combination of the hyperparameter values you give it, one after the
-  other, and names each run after the values that differ.
+* :class:`ExperimentGrid` runs every combination of the hyperparameter values you give it, and names each
+  run after the values that differ: one after the other, several at a time in a pool of local processes
+  (``num_workers=N``), or as Ray tasks on a cluster (``backend='ray'``). With ``incremental=True`` a grid can be
+  stopped and started again: finished runs are skipped and interrupted ones continue from their checkpoint.
+  :func:`run_grids` runs several grids as one set of runs.
 
 Where results go (``data_dir`` defaults to ``DEFAULT_DATA_DIR`` in ``spinup_lite/user_config.py``)::
 
@@ -18,6 +21,8 @@ several values in a grid (never the seed): ``_cli0-1_h32-32`` for ``clip_ratio=0
 Runs that differ only in their seed share the outer folder, which is how the plotter groups them.
 """
 import base64
+import contextlib
+import inspect
 import itertools
 import json
 import os
@@ -135,8 +140,8 @@ def _from_launch_json(value):
     return value
 
 
-def write_launch_file(output_dir, exp_name, thunk, seed, num_cpu, kwargs):
-    """Write ``output_dir/launch.json`` describing this call, and return the dict written.
+def launch_record(exp_name, thunk, seed, num_cpu, kwargs):
+    """What ``launch.json`` holds for this call, as a dict of plain JSON values (nothing is written).
 
     Fields: ``algo`` (the function's name, e.g. ``"ppo"``), ``thunk`` (its dotted path), ``exp_name``,
     ``seed``, ``num_cpu``, ``env_name`` (or None), ``kwargs`` (the other JSON-able keyword arguments; activation
@@ -151,7 +156,7 @@ def write_launch_file(output_dir, exp_name, thunk, seed, num_cpu, kwargs):
             saved[key] = _to_launch_json(value)
         except _NotJSON:
             not_saved[key] = repr(value)
-    launch = dict(
+    return dict(
         algo=getattr(thunk, "__name__", None),
         thunk="%s.%s" % (getattr(thunk, "__module__", "?"), getattr(thunk, "__qualname__", repr(thunk))),
         exp_name=exp_name,
@@ -161,6 +166,11 @@ def write_launch_file(output_dir, exp_name, thunk, seed, num_cpu, kwargs):
         kwargs=saved,
         not_saved=not_saved,
     )
+
+
+def write_launch_file(output_dir, exp_name, thunk, seed, num_cpu, kwargs):
+    """Write ``output_dir/launch.json`` describing this call (see :func:`launch_record`), return the dict."""
+    launch = launch_record(exp_name, thunk, seed, num_cpu, kwargs)
     os.makedirs(output_dir, exist_ok=True)
     with open(osp.join(output_dir, LAUNCH_FILE), "w") as f:
         json.dump(launch, f, indent=2, sort_keys=False)
@@ -498,19 +508,51 @@ class ExperimentGrid:
                 parts.append(part)
         return "_".join(parts)
 
-    def run(self, thunk, num_cpu=1, data_dir=None, datestamp=False):
-        """Run every variant with :func:`call_experiment`, one after another.
+    def run(self, thunk, num_cpu=1, data_dir=None, datestamp=False, num_workers=1, backend="local",
+            ray_address=None, incremental=False, status_only=False):
+        """Run every variant with :func:`call_experiment`: one after another, in a pool of local processes,
+        or as Ray tasks.
 
-        All variants are checked (as :func:`call_experiment` checks one) before the first one starts.
+        All variants are checked (as :func:`call_experiment` checks one) before the first one starts. This is
+        :func:`run_grids` with this grid alone, which documents the options in full.
 
         Args:
             thunk (callable or str): the training function, or the name of a grid parameter whose values
                 are training functions.
             num_cpu (int or 'auto'), data_dir (str), datestamp (bool): as in :func:`call_experiment`.
+            num_workers (int): with the local backend, how many runs go at once (each in a worker process,
+                with one torch thread per training process). 1 runs them in this process, one by one.
+            backend (str): ``'local'`` (this machine) or ``'ray'`` (one Ray task per run, needing ``num_cpu``
+                CPUs; ``pip install ray``).
+            ray_address (str): the Ray cluster to join (``'auto'``, ``'HOST:6379'``); None starts a Ray
+                instance on this machine unless ``ray.init`` was called already.
+            incremental (bool): skip finished runs, continue interrupted ones from their checkpoint, leave
+                alone the ones another process is running; print a line per run with its progress.
+            status_only (bool): with ``incremental``, only print where every run stands.
+
+        Returns:
+            dict: outcome (``'finished'``, ``'resumed'``, ``'done'``, ``'running'``, ``'failed'``) -> list of
+            the output folders of the runs with that outcome (with ``status_only``: state -> folders).
 
         Raises:
-            UserError: a variant cannot work, or its folder is in use; nothing was started.
-            ExperimentFailed: a run failed; the runs after it are not started.
+            UserError: a variant cannot work, its folder is in use, or the options do not fit together;
+                nothing was started.
+            ExperimentFailed: a run failed. One by one, the runs after it are not started; in parallel, the
+                other runs go on, and the first failure is raised at the end.
+        """
+        return run_grids([(self, thunk)], num_cpu=num_cpu, data_dir=data_dir, datestamp=datestamp,
+                         num_workers=num_workers, backend=backend, ray_address=ray_address,
+                         incremental=incremental, status_only=status_only)
+
+    def jobs(self, thunk, num_cpu=1, data_dir=None, datestamp=False):
+        """The runs of this grid, checked, with their folders; nothing is created or started.
+
+        Returns:
+            list of :class:`GridRun`, in the order of :meth:`variants`.
+
+        Raises:
+            UserError: a variant cannot work (bad arguments or spaces, a folder that cannot be written,
+                two variants in one folder, an empty name, shared shorthands).
         """
         if isinstance(thunk, str) and thunk not in self.keys:
             raise UserError("thunk %r is not a grid parameter; give a function or the name of a parameter "
@@ -527,30 +569,13 @@ class ExperimentGrid:
         # Every run is checked before the first one starts (or anything is printed or created), so that a
         # mistake in the last variant does not show up hours later.
         calls = [self._call_of(thunk, variant) for variant in variants]
+        runs = []
         for (function, kwargs), name in zip(calls, names):
             checks.check_training_call(function, kwargs, processes)
             output_dir = setup_logger_kwargs(name, kwargs.get("seed", 0), data_dir, datestamp)["output_dir"]
             check_output_dir(output_dir)
-            run_lock.check_not_locked(output_dir)
-        self.print()
-        unique_names = sorted(set(names))
-        print("The runs are saved under these names (each once per seed):\n" +
-              "\n".join("  " + name for name in unique_names), flush=True)
-
-        wait = _wait_before_launch()
-        if len(variants) > 1 and wait > 0:
-            print("Launching %d runs in %g seconds; press Ctrl-C to stop." % (len(variants), wait), flush=True)
-            time.sleep(wait)
-
-        for index, ((function, kwargs), name) in enumerate(zip(calls, names)):
-            try:
-                call_experiment(name, function, num_cpu=num_cpu, data_dir=data_dir, datestamp=datestamp, **kwargs)
-            except ExperimentFailed:
-                left = len(variants) - index - 1
-                if left:
-                    print("spinup_lite: the %d run(s) after it in the grid were not started" % left,
-                          file=sys.stderr, flush=True)
-                raise
+            runs.append(GridRun(name, function, kwargs, output_dir))
+        return runs
 
     @staticmethod
     def _call_of(thunk, variant):
@@ -596,3 +621,569 @@ def _describe(value):
     if callable(value) and hasattr(value, "__name__"):
         return value.__name__
     return repr(value)
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Running the runs of grids: one by one, in a pool of local processes, or as Ray tasks; incrementally
+# ----------------------------------------------------------------------------------------------------------
+
+BACKENDS = ("local", "ray")
+# What a run printed, when it ran in a worker process or a Ray task (appended to on every launch).
+RUN_LOG_FILE = "stdout.txt"
+# Where a run stands (run_state): finished, in another process's hands, interrupted with a checkpoint to
+# continue from, or with nothing to continue from.
+RUN_DONE, RUN_RUNNING, RUN_PARTIAL, RUN_NEW = "done", "running", "partial", "new"
+
+
+class GridRun:
+    """One run of a grid: what to call, where it saves, and how far it got (after :meth:`refresh`).
+
+    Attributes:
+        name (str): the run's name, which its seeds share; ``label`` is its folder's name (with the seed).
+        function (callable), kwargs (dict, seed included): the training call.
+        output_dir (str): its run folder.
+        epochs (int or None): how many epochs it trains (None when the function has no ``epochs``).
+        state (str), epochs_done (int), seconds_per_epoch (float or None): see :func:`run_state`.
+    """
+
+    def __init__(self, name, function, kwargs, output_dir):
+        self.name, self.function, self.kwargs, self.output_dir = name, function, kwargs, output_dir
+        self.label = osp.basename(output_dir)
+        self.epochs = _epochs_of(function, kwargs)
+        self.state, self.epochs_done, self.seconds_per_epoch = RUN_NEW, 0, None
+
+    def refresh(self):
+        """Read the run's state from its folder again; returns it."""
+        self.state, self.epochs_done, self.seconds_per_epoch = run_state(self.output_dir, self.epochs)
+        return self.state
+
+    def epochs_left(self):
+        """Epochs still to train (None when unknown: the function has no ``epochs`` argument)."""
+        if self.state == RUN_DONE:
+            return 0
+        return None if self.epochs is None else max(self.epochs - self.epochs_done, 0)
+
+
+def _epochs_of(function, kwargs):
+    """The ``epochs`` a call trains for: the given value, else the function's default (None if neither)."""
+    if "epochs" in kwargs:
+        return kwargs["epochs"]
+    try:
+        parameter = inspect.signature(function).parameters.get("epochs")
+    except (TypeError, ValueError):
+        return None
+    default = None if parameter is None else parameter.default
+    return default if isinstance(default, int) and not isinstance(default, bool) else None
+
+
+def _whole_rows(path):
+    """``(header, rows)`` of a tab-separated progress file, keeping only whole rows (ending with a newline,
+    one cell per column): a row cut short by a crash does not count as an epoch."""
+    try:
+        with open(path) as f:
+            lines = f.readlines()
+    except OSError:
+        return [], []
+    if not lines or not lines[0].endswith("\n"):
+        return [], []
+    header = lines[0].rstrip("\n").split("\t")
+    rows = [line.rstrip("\n").split("\t") for line in lines[1:] if line.endswith("\n")]
+    return header, [row for row in rows if len(row) == len(header)]
+
+
+def run_state(output_dir, epochs):
+    """Where the run in ``output_dir`` stands: ``(state, epochs_done, seconds_per_epoch)``.
+
+    ``state`` is ``'running'`` while another process holds its ``run.lock``; else ``'done'`` when
+    ``progress.txt`` has a whole row for each of its ``epochs`` epochs (or any row, when ``epochs`` is None);
+    else ``'partial'`` when ``pyt_save/checkpoint.pt`` exists to continue from; else ``'new'`` (no folder, or
+    a run stopped before its first epoch ended: it starts again). ``epochs_done`` counts the whole rows, and
+    ``seconds_per_epoch`` is the training time per epoch so far (the last row's ``Time`` over the rows;
+    None without rows), which leaves out the few seconds each launch takes to start.
+    """
+    try:
+        run_lock.check_not_locked(output_dir)
+        running = False
+    except UserError:
+        running = True
+    header, rows = _whole_rows(osp.join(output_dir, "progress.txt"))
+    seconds = None
+    if rows and "Time" in header:
+        try:
+            seconds = float(rows[-1][header.index("Time")]) / len(rows)
+        except ValueError:
+            seconds = None
+    if running:
+        state = RUN_RUNNING
+    elif rows and (epochs is None or len(rows) >= epochs):
+        state = RUN_DONE
+    elif osp.isfile(osp.join(output_dir, "pyt_save", "checkpoint.pt")):
+        state = RUN_PARTIAL
+    else:
+        state = RUN_NEW
+    return state, len(rows), seconds
+
+
+def _launch_differences(run, num_cpu):
+    """The arguments in which ``run`` differs from the launch that its folder recorded (launch.json).
+
+    ``epochs`` may change (a larger value trains a finished run further) and so may ``num_cpu`` (a
+    checkpoint resumes with another number of processes); anything else would mix two experiments in one
+    folder. Arguments that JSON cannot hold are compared by name only.
+    """
+    path = osp.join(run.output_dir, LAUNCH_FILE)
+    try:
+        with open(path) as f:
+            saved = json.load(f)
+    except FileNotFoundError:
+        return []
+    except (OSError, ValueError) as err:
+        raise UserError("%s is damaged (%s); move the run folder away to start it again" % (path, err))
+    seed = run.kwargs.get("seed", 0)
+    current = launch_record(run.name, run.function, seed, num_cpu,
+                            {key: value for key, value in run.kwargs.items() if key != "seed"})
+    current = json.loads(json.dumps(current))  # tuples become lists, as in the file
+    differences = [field for field in ("thunk", "exp_name", "seed", "env_name")
+                   if saved.get(field) != current[field]]
+    saved_kwargs, current_kwargs = saved.get("kwargs") or {}, current["kwargs"]
+    missing = object()
+    differences += sorted(key for key in set(saved_kwargs) | set(current_kwargs)
+                          if key != "epochs" and saved_kwargs.get(key, missing) != current_kwargs.get(key, missing))
+    differences += sorted(set(saved.get("not_saved") or {}) ^ set(current["not_saved"]))
+    return differences
+
+
+def _duration(seconds):
+    """``'0.4 s'``, ``'45 s'``, ``'12 min'``, ``'3.4 h'``, ``'2.1 days'``."""
+    if seconds < 10:
+        return "%.1f s" % seconds
+    if seconds < 90:
+        return "%d s" % round(seconds)
+    if seconds < 90 * 60:
+        return "%d min" % round(seconds / 60)
+    if seconds < 48 * 3600:
+        return "%.1f h" % (seconds / 3600)
+    return "%.1f days" % (seconds / 86400)
+
+
+class _Progress:
+    """Prints where the runs stand: a table before the launch, and a line each time a run comes back.
+
+    The training time left is estimated from measured epochs: a run's own seconds per epoch, else the mean
+    of the runs of the same name (its other seeds), else of the runs of the same function. Runs with nothing
+    measured yet are left out of the estimate, which then says so.
+    """
+
+    def __init__(self, runs, at_once):
+        self.runs, self.at_once = runs, at_once
+        self.outcomes = {}   # index in runs -> outcome word
+        self.failures = []   # (run, message, returncode)
+
+    def _seconds_left(self, indices):
+        measured = {}
+        for run in self.runs:
+            if run.seconds_per_epoch:
+                for key in (("name", run.name), ("function", _function_name(run.function))):
+                    measured.setdefault(key, []).append(run.seconds_per_epoch)
+        total, complete = 0.0, True
+        for index in indices:
+            run = self.runs[index]
+            left = run.epochs_left()
+            if left == 0:
+                continue
+            same_name = measured.get(("name", run.name))
+            same_function = measured.get(("function", _function_name(run.function)))
+            per_epoch = run.seconds_per_epoch or _mean(same_name) or _mean(same_function)
+            if left is None or per_epoch is None:
+                complete = False
+                continue
+            total += left * per_epoch
+        return total, complete
+
+    def _estimate(self, indices):
+        seconds, complete = self._seconds_left(indices)
+        if not complete and not seconds:
+            return "no estimate of the time left until an epoch has been measured"
+        if complete and not seconds:
+            return "nothing left to train"
+        text = "about %s of training left" % _duration(seconds)
+        if self.at_once > 1 and seconds:
+            text += " (about %s with %d at a time)" % (_duration(seconds / self.at_once), self.at_once)
+        if not complete:
+            text += ", not counting the runs with no epoch measured yet"
+        return text
+
+    def print_table(self, title):
+        """One line per run (done, running or left, with epochs, time per epoch and time left), a summary."""
+        width = max(len(run.label) for run in self.runs)
+        lines = [title]
+        for index, run in enumerate(self.runs):
+            word = {RUN_DONE: "done", RUN_RUNNING: "running"}.get(run.state, "left")
+            epochs = "%d/%s epochs" % (run.epochs_done, "?" if run.epochs is None else run.epochs)
+            details = []
+            if run.seconds_per_epoch:
+                details.append("%s per epoch" % _duration(run.seconds_per_epoch))
+            if run.state == RUN_RUNNING:
+                pid, _ = run_lock.read_holder(run.output_dir)
+                details.append("by process %s" % pid if pid else "by another process")
+            elif run.state == RUN_PARTIAL:
+                details.append("continues from its checkpoint")
+            if run.state != RUN_DONE:
+                seconds, complete = self._seconds_left([index])
+                if complete:
+                    details.append("about %s left" % _duration(seconds))
+            lines.append(("  %-7s  %s  %-16s %s" % (word, run.label.ljust(width), epochs, ", ".join(details))).rstrip())
+        states = [run.state for run in self.runs]
+        lines.append("%d done, %d running elsewhere, %d left (%d to continue from a checkpoint); %s."
+                     % (states.count(RUN_DONE), states.count(RUN_RUNNING),
+                        states.count(RUN_NEW) + states.count(RUN_PARTIAL), states.count(RUN_PARTIAL),
+                        self._estimate(range(len(self.runs)))))
+        print("\n".join(lines), flush=True)
+
+    def report(self, index, outcome, message=None, seconds=None, returncode=1):
+        """A run came back: print one line with its outcome and where the whole grid stands."""
+        run = self.runs[index]
+        self.outcomes[index] = outcome
+        if outcome == "failed":
+            self.failures.append((run, message, returncode))
+        waiting = [i for i in range(len(self.runs)) if i not in self.outcomes]
+        for i in waiting:
+            self.runs[i].refresh()
+        words = list(self.outcomes.values())
+        done = sum(words.count(word) for word in ("finished", "resumed", "done"))
+        # A run waiting its turn whose folder is locked is being trained now, by one of our workers or not.
+        running = words.count("running") + sum(self.runs[i].state == RUN_RUNNING for i in waiting)
+        how = {"finished": "finished", "resumed": "finished (continued from its checkpoint)",
+               "done": "was done already", "running": "is running in another process: left alone",
+               "failed": "FAILED"}[outcome]
+        took = " in %s" % _duration(seconds) if seconds is not None and outcome in ("finished", "resumed") else ""
+        print("[%d/%d] %s %s%s. %d done, %d running, %d left, %d failed; %s." % (
+            len(self.outcomes), len(self.runs), run.label, how, took, done, running,
+            len(self.runs) - done - running - words.count("failed"), words.count("failed"),
+            self._estimate(waiting)), flush=True)
+        if message:
+            print("  %s" % message, flush=True)
+
+
+def _mean(values):
+    return sum(values) / len(values) if values else None
+
+
+def _function_name(function):
+    return "%s.%s" % (getattr(function, "__module__", "?"), getattr(function, "__qualname__", repr(function)))
+
+
+def _check_run_options(num_workers, backend, ray_address, incremental, status_only, datestamp):
+    if backend not in BACKENDS:
+        raise UserError("backend must be 'local' or 'ray', got %r" % (backend,))
+    if isinstance(num_workers, bool) or not isinstance(num_workers, int) or num_workers < 1:
+        raise UserError("num_workers must be a whole number of runs at once (1 or more), got %r" % (num_workers,))
+    if backend == "ray" and num_workers != 1:
+        raise UserError("with the Ray backend the cluster decides how many runs go at once (each takes num_cpu "
+                        "CPUs); leave num_workers at 1")
+    if ray_address is not None and backend != "ray":
+        raise UserError("ray_address=%r only means something with backend='ray'" % (ray_address,))
+    if status_only and not incremental:
+        raise UserError("status_only shows the progress of an incremental grid; give incremental=True too")
+    if incremental and (datestamp or user_config.FORCE_DATESTAMP):
+        raise UserError("an incremental grid finds its runs again by their folder names, so they cannot carry "
+                        "the date and time: drop datestamp (and FORCE_DATESTAMP in user_config.py)")
+
+
+def run_grids(grids, num_cpu=1, data_dir=None, datestamp=False, num_workers=1, backend="local",
+              ray_address=None, incremental=False, status_only=False):
+    """Run the variants of several grids as one set of runs (so a pool never waits for one grid to end).
+
+    Each run is a :func:`call_experiment` (a training subprocess, its folder locked while it runs), started:
+
+    * ``backend='local'``, ``num_workers=1``: in this process, one after the other, printing as it goes;
+    * ``backend='local'``, ``num_workers=N``: ``N`` at a time, each by a worker process of a local pool;
+    * ``backend='ray'``: as one Ray task each, asking for ``num_cpu`` CPUs; Ray places the tasks on the
+      machines of its cluster. Every machine needs spinup_lite installed and must see ``data_dir`` under the
+      same path (a shared file system). ``ray`` is imported only here.
+
+    In a worker or a Ray task, each training process uses one torch thread (``OMP_NUM_THREADS=1``), and what
+    a run prints goes to ``RUN_DIR/stdout.txt`` instead of the console, where one line per finished run says
+    where the grid stands.
+
+    With ``incremental=True`` the grid can be stopped at any moment and started again with the same call:
+    finished runs (:func:`run_state`) are skipped, interrupted runs continue from their last checkpoint
+    (as ``python -m spinup_lite.run --resume`` does: same folder, ``resume=True``), and runs that another
+    process holds the lock of are reported as running and left alone. Whether a run is done is decided again
+    right before it would start, so two grids sharing a data directory do not repeat each other's runs. A
+    table printed first shows every run as done, running or left, with an estimate of the training time
+    left. A folder whose launch.json records other arguments (but ``epochs``) is refused.
+
+    Args:
+        grids (list): ``(ExperimentGrid, thunk)`` pairs; ``thunk`` as in :meth:`ExperimentGrid.run`.
+        num_cpu, data_dir, datestamp: as in :func:`call_experiment`, the same for every run.
+        num_workers, backend, ray_address, incremental, status_only: see :meth:`ExperimentGrid.run`.
+
+    Returns, Raises: as :meth:`ExperimentGrid.run`.
+    """
+    _check_run_options(num_workers, backend, ray_address, incremental, status_only, datestamp)
+    processes = resolve_num_cpu(num_cpu)
+    in_workers = backend == "ray" or num_workers > 1
+    if in_workers:
+        # Workers may run elsewhere (Ray) or start in another folder: give them an absolute path.
+        data_dir = osp.abspath(osp.expanduser(data_dir if data_dir is not None else user_config.DEFAULT_DATA_DIR))
+    runs = []
+    for grid, thunk in grids:
+        runs += grid.jobs(thunk, num_cpu=processes, data_dir=data_dir, datestamp=datestamp)
+    folders = {}
+    for run in runs:
+        if run.output_dir in folders:
+            raise UserError("two runs would be saved in the same folder %s (%s and %s); give the grids distinct "
+                            "names" % (run.output_dir, folders[run.output_dir], run.name))
+        folders[run.output_dir] = run.name
+    for run in runs:
+        if incremental:
+            run.refresh()
+            differences = _launch_differences(run, processes)
+            if differences:
+                raise UserError("%s holds a run launched with other values of %s; use another data_dir, or move "
+                                "that folder away" % (run.output_dir, ", ".join(differences)))
+        else:
+            run_lock.check_not_locked(run.output_dir)
+
+    ray, ray_started_here = (_connect_ray(ray_address) if backend == "ray" and not status_only
+                             else (None, False))
+    try:
+        if ray is not None:
+            at_once = max(1, int(ray.cluster_resources().get("CPU", 1) // processes))
+        else:
+            at_once = num_workers
+        progress = _Progress(runs, at_once)
+        if status_only:
+            progress.print_table("Where the %d runs stand:" % len(runs))
+            return _outcomes(runs, {index: run.state for index, run in enumerate(runs)})
+        for grid, _ in grids:
+            grid.print()
+        print("The runs are saved under these names (each once per seed):\n" +
+              "\n".join("  " + name for name in sorted(set(run.name for run in runs))), flush=True)
+        todo = list(range(len(runs)))
+        if incremental:
+            progress.print_table("Where the %d runs stand:" % len(runs))
+            todo = [index for index in todo if runs[index].state not in (RUN_DONE, RUN_RUNNING)]
+            for index in set(range(len(runs))) - set(todo):
+                progress.outcomes[index] = runs[index].state
+            if not todo:
+                print("Nothing to start: every run is done or running elsewhere.", flush=True)
+                return _outcomes(runs, progress.outcomes)
+        if in_workers and at_once * processes > (os.cpu_count() or 1) and ray is None:
+            print("Note: %d runs at once with %d process(es) each are more than the %d CPUs of this machine"
+                  % (at_once, processes, os.cpu_count() or 1), flush=True)
+
+        wait = _wait_before_launch()
+        if len(todo) > 1 and wait > 0:
+            print("Launching %d runs in %g seconds; press Ctrl-C to stop." % (len(todo), wait), flush=True)
+            time.sleep(wait)
+
+        options = dict(num_cpu=processes, data_dir=data_dir, datestamp=datestamp, incremental=incremental,
+                       fixed_folders=in_workers)
+        if ray is not None:
+            _run_on_ray(ray, runs, todo, options, progress)
+        elif num_workers > 1:
+            _run_in_pool(runs, todo, options, num_workers, progress)
+        else:
+            _run_one_by_one(runs, todo, options, progress)
+    finally:
+        if ray_started_here:
+            ray.shutdown()
+
+    if progress.failures:
+        print("spinup_lite: error: %d run(s) failed (their own messages are in %s of each folder):\n%s"
+              % (len(progress.failures), RUN_LOG_FILE,
+                 "\n".join("  %s" % run.output_dir for run, _, _ in progress.failures)), file=sys.stderr, flush=True)
+        run, _, returncode = progress.failures[0]
+        raise ExperimentFailed(run.name, run.output_dir, returncode)
+    return _outcomes(runs, progress.outcomes)
+
+
+def _outcomes(runs, outcomes):
+    """outcome word -> output folders, from ``{index in runs: word}``."""
+    grouped = {}
+    for index in sorted(outcomes):
+        grouped.setdefault(outcomes[index], []).append(runs[index].output_dir)
+    return grouped
+
+
+def _launch(run, options):
+    """Start, continue or skip one run, in this process; returns the outcome word.
+
+    Raises what :func:`call_experiment` raises.
+    """
+    resume = False
+    if options["incremental"]:
+        state = run.refresh()   # decided now, not when the grid started: another grid may have run it since
+        if state in (RUN_DONE, RUN_RUNNING):
+            return state
+        resume = state == RUN_PARTIAL
+    kwargs = dict(run.kwargs)
+    if resume:
+        # The resume of `python -m spinup_lite.run --resume`: the same folder, with resume=True.
+        kwargs["logger_kwargs"] = dict(output_dir=run.output_dir, exp_name=run.name, resume=True)
+    elif options["fixed_folders"]:
+        kwargs["logger_kwargs"] = dict(output_dir=run.output_dir, exp_name=run.name)
+    call_experiment(run.name, run.function, num_cpu=options["num_cpu"], data_dir=options["data_dir"],
+                    datestamp=options["datestamp"], **kwargs)
+    return "resumed" if resume else "finished"
+
+
+def _run_one_by_one(runs, todo, options, progress):
+    for position, index in enumerate(todo):
+        start = time.time()
+        try:
+            outcome = _launch(runs[index], options)
+        except ExperimentFailed:
+            left = len(todo) - position - 1
+            if left:
+                print("spinup_lite: the %d run(s) after it in the grid were not started" % left,
+                      file=sys.stderr, flush=True)
+            raise
+        if options["incremental"] or len(todo) > 1:
+            progress.report(index, outcome, seconds=time.time() - start)
+
+
+@contextlib.contextmanager
+def _output_to(path):
+    """Send everything this process and its children write to stdout and stderr to the file ``path``."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = os.dup(1), os.dup(2)
+    with open(path, "ab") as log:
+        os.dup2(log.fileno(), 1)
+        os.dup2(log.fileno(), 2)
+    try:
+        yield
+    finally:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        os.close(saved[0])
+        os.close(saved[1])
+
+
+@contextlib.contextmanager
+def _one_torch_thread():
+    """Training processes started meanwhile use one thread each: several runs share the machine's cores."""
+    before = os.environ.get("OMP_NUM_THREADS")
+    os.environ["OMP_NUM_THREADS"] = "1"
+    try:
+        yield
+    finally:
+        if before is None:
+            os.environ.pop("OMP_NUM_THREADS", None)
+        else:
+            os.environ["OMP_NUM_THREADS"] = before
+
+
+def _launch_in_worker(payload):
+    """What a pool worker or a Ray task runs: one run, its output in its folder's stdout.txt.
+
+    Args:
+        payload (bytes): cloudpickled ``(index, GridRun, options)``.
+
+    Returns:
+        ``(index, outcome, message, seconds, returncode)``; it never raises, so one broken run does not take
+        the pool down.
+    """
+    import cloudpickle
+
+    index, run, options = cloudpickle.loads(payload)
+    start = time.time()
+    if options["incremental"] and run.refresh() in (RUN_DONE, RUN_RUNNING):
+        return index, run.state, None, None, 0
+    try:
+        os.makedirs(run.output_dir, exist_ok=True)
+        with _one_torch_thread(), _output_to(osp.join(run.output_dir, RUN_LOG_FILE)):
+            outcome = _launch(run, options)
+        return index, outcome, None, time.time() - start, 0
+    except ExperimentFailed as failure:
+        return index, "failed", str(failure), time.time() - start, failure.code
+    except UserError as err:
+        if run.refresh() == RUN_RUNNING:   # another process took its lock since we looked
+            return index, "running", None, None, 0
+        return index, "failed", " ".join(str(err).split()), None, 2
+
+
+def _pool_worker_init(parent_pid):
+    """A pool worker dies with the process that made the pool, even when that one is killed with SIGKILL."""
+    from spinup_lite.utils import run_entrypoint
+
+    os.environ[run_entrypoint.PARENT_PID_ENV] = str(parent_pid)
+    run_entrypoint.die_with_parent()
+
+
+def _run_in_pool(runs, todo, options, num_workers, progress):
+    import concurrent.futures
+    import multiprocessing
+
+    import cloudpickle
+
+    # spawn: a fresh interpreter per worker, rather than a fork of this one (which has torch and an
+    # environment loaded, and maybe threads).
+    pool = concurrent.futures.ProcessPoolExecutor(num_workers, mp_context=multiprocessing.get_context("spawn"),
+                                                  initializer=_pool_worker_init, initargs=(os.getpid(),))
+    try:
+        futures = {pool.submit(_launch_in_worker, cloudpickle.dumps((index, runs[index], options))): index
+                   for index in todo}
+        for future in concurrent.futures.as_completed(futures):
+            try:
+                index, outcome, message, seconds, returncode = future.result()
+            except Exception as err:   # the worker process itself died
+                index, outcome, message, seconds, returncode = futures[future], "failed", repr(err), None, 1
+            progress.report(index, outcome, message, seconds, returncode)
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown()
+
+
+def _connect_ray(address):
+    """Import ray (an optional extra) and join the cluster at ``address``, or start a local instance.
+
+    Nothing is done when ``ray.init`` was called already (a test's ``ray.init(num_cpus=2)``, say).
+
+    Returns:
+        ``(ray, started_here)``: the module, and whether this call connected (so must disconnect).
+    """
+    try:
+        import ray
+    except ImportError:
+        raise UserError("the Ray backend needs the ray package: pip install \"spinup_lite[ray]\" (or pip install "
+                        "ray), or use the local backend with --workers N")
+    if ray.is_initialized():
+        return ray, False
+    try:
+        if address is None:
+            ray.init(include_dashboard=False)
+        else:
+            ray.init(address=address)
+    except (ConnectionError, ValueError, RuntimeError) as err:
+        raise UserError("cannot join the Ray cluster at %s (%s); start it with `ray start --head`, or leave the "
+                        "address out to start Ray on this machine only"
+                        % (address, " ".join(str(err).split())[:200]))
+    return ray, True
+
+
+def _run_on_ray(ray, runs, todo, options, progress):
+    import cloudpickle
+
+    task = ray.remote(_launch_in_worker)
+    refs = {}
+    for index in todo:
+        payload = cloudpickle.dumps((index, runs[index], options))
+        ref = task.options(num_cpus=options["num_cpu"], name="spinup_lite " + runs[index].label).remote(payload)
+        refs[ref] = index
+    pending = list(refs)
+    while pending:
+        ready, pending = ray.wait(pending, num_returns=1)
+        for ref in ready:
+            try:
+                index, outcome, message, seconds, returncode = ray.get(ref)
+            except Exception as err:   # the task's worker died, or Ray gave up on it
+                text = " ".join(str(err).split())[:300]
+                index, outcome, message, seconds, returncode = refs[ref], "failed", text, None, 1
+            progress.report(index, outcome, message, seconds, returncode)

@@ -1,0 +1,209 @@
+"""The returns benchmark: the six algorithms on five MuJoCo tasks, several seeds, at a named budget.
+
+    python bench/returns_suite.py --budget course --workers 2       # 90 runs on this machine, 2 at a time
+    python bench/returns_suite.py --budget course --status          # where every run stands; starts nothing
+    python bench/returns_suite.py --budget course --algos ppo sac --envs Hopper-v5 --seeds 0
+    python bench/returns_suite.py --budget full --backend ray --ray-address auto   # on a Ray cluster
+    python bench/returns_suite.py --budget smoke                    # every algorithm, briefly, on Hopper-v5
+
+The experiment is the one of Spinning Up's benchmark page: on-policy algorithms (VPG, TRPO, PPO) with
+(64, 32) tanh networks and 4000 environment steps per epoch, their performance being the average return
+of the training episodes of each epoch (``AverageEpRet``); off-policy algorithms (DDPG, TD3, SAC) with
+(400, 300) ReLU networks and minibatches of 100, their performance being the average return of 10
+deterministic test episodes every 10,000 steps (``steps_per_epoch=10000, num_test_episodes=10``,
+``AverageTestEpRet``). Every other argument keeps its default. The budgets:
+
+* ``course``: 500k steps on-policy, 100k off-policy, 3 seeds each; sized to finish on a 2-core machine in
+  hours, not days (bench/README.md gives its measured cost).
+* ``full``: the published experiment, 3M steps, 3 seeds on-policy and 10 off-policy.
+* ``smoke``: 2 epochs of 200 steps, one seed, Hopper-v5, with a short random warm-up off-policy; for tests.
+
+The runs go through :func:`spinup_lite.utils.run_utils.run_grids` (two ExperimentGrids, one per family of
+algorithms), incrementally: stop the command at any point and run it again to carry on. Finished runs are
+skipped, interrupted runs continue from their last checkpoint (as ``python -m spinup_lite.run --resume``
+does), and runs that another process is training are left alone. Results go to ``data/bench/<budget>/``
+(``ALGO_ENV/ALGO_ENV_sSEED/``), in the usual run folders. Each training process uses one torch thread
+unless ``OMP_NUM_THREADS`` says otherwise.
+"""
+import argparse
+import os
+import os.path as osp
+import sys
+
+HERE = osp.dirname(osp.abspath(__file__))
+REPO = osp.dirname(HERE)
+if REPO not in sys.path:
+    sys.path.insert(0, REPO)   # run from a checkout without installing the package
+
+ENVS = ("HalfCheetah-v5", "Hopper-v5", "Walker2d-v5", "Swimmer-v5", "Ant-v5")
+ON_POLICY, OFF_POLICY = "on_policy", "off_policy"
+FAMILIES = {ON_POLICY: ("vpg", "trpo", "ppo"), OFF_POLICY: ("ddpg", "td3", "sac")}
+# The metric each family is judged by, a column of progress.txt.
+METRIC = {ON_POLICY: "AverageEpRet", OFF_POLICY: "AverageTestEpRet"}
+
+# The benchmark's settings, per family; every other argument keeps the algorithm's default.
+# (Activations by name, so this table can be read without importing torch.)
+SETTINGS = {
+    ON_POLICY: dict(hidden_sizes=(64, 32), activation="Tanh", steps_per_epoch=4000),
+    OFF_POLICY: dict(hidden_sizes=(400, 300), activation="ReLU", steps_per_epoch=10000, batch_size=100,
+                     num_test_episodes=10),
+}
+
+
+class Budget:
+    """How long and how often: environment steps per run and seeds, per family, and the default tasks.
+
+    Args:
+        steps (dict): family -> environment steps per run (a whole number of epochs).
+        seeds (dict): family -> tuple of seeds.
+        envs (tuple): the tasks run when ``--envs`` is not given.
+        overrides (dict): family -> arguments that replace the benchmark's settings (the smoke budget's
+            short epochs).
+        help (str): one line for ``--help``.
+    """
+
+    def __init__(self, steps, seeds, help, envs=ENVS, overrides=None):
+        self.steps, self.seeds, self.envs, self.help = steps, seeds, envs, help
+        self.overrides = overrides or {}
+
+    def settings(self, family):
+        """The arguments of every run of ``family`` at this budget, ``epochs`` included."""
+        settings = dict(SETTINGS[family], **self.overrides.get(family, {}))
+        settings["epochs"] = self.steps[family] // settings["steps_per_epoch"]
+        return settings
+
+
+THREE_SEEDS, TEN_SEEDS = (0, 10, 20), tuple(range(0, 100, 10))
+BUDGETS = {
+    "course": Budget(steps={ON_POLICY: 500_000, OFF_POLICY: 100_000},
+                     seeds={ON_POLICY: THREE_SEEDS, OFF_POLICY: THREE_SEEDS},
+                     help="500k steps on-policy, 100k off-policy, 3 seeds each (its cost: bench/README.md)"),
+    "full": Budget(steps={ON_POLICY: 3_000_000, OFF_POLICY: 3_000_000},
+                   seeds={ON_POLICY: THREE_SEEDS, OFF_POLICY: TEN_SEEDS},
+                   help="Spinning Up's: 3M steps, 3 seeds on-policy and 10 off-policy (weeks on 2 cores)"),
+    "smoke": Budget(steps={ON_POLICY: 400, OFF_POLICY: 400}, seeds={ON_POLICY: (0,), OFF_POLICY: (0,)},
+                    envs=("Hopper-v5",),
+                    overrides={ON_POLICY: dict(steps_per_epoch=200),
+                               OFF_POLICY: dict(steps_per_epoch=200, start_steps=100, update_after=100,
+                                                num_test_episodes=2)},
+                    help="2 epochs of 200 steps, one seed, Hopper-v5: checks that everything runs"),
+}
+
+
+def spinup_algorithms():
+    """name -> (family, training function) for spinup_lite's six algorithms."""
+    import spinup_lite
+
+    return {name: (family, getattr(spinup_lite, name)) for family, names in FAMILIES.items() for name in names}
+
+
+def build_grids(budget, algorithms, envs, seeds=None, epochs=None):
+    """One ExperimentGrid per family that has a chosen algorithm, ready for ``run_grids``.
+
+    Args:
+        budget (Budget): the budget.
+        algorithms (dict): name -> (family, training function), the algorithms to run.
+        envs (sequence of str): Gymnasium ids.
+        seeds (sequence of int): None for the budget's seeds of each family.
+        epochs (int): None for the budget's; else every run trains this many epochs.
+
+    Returns:
+        list of ``(ExperimentGrid, 'algorithm')``. Runs are named ``ALGO_ENV`` (``ppo_hopper-v5``), whatever
+        the filters, so a run keeps its folder when the command is given other filters.
+    """
+    import torch
+
+    from spinup_lite.utils.run_utils import ExperimentGrid
+
+    grids = []
+    for family in FAMILIES:
+        functions = [function for fam, function in algorithms.values() if fam == family]
+        if not functions:
+            continue
+        settings = budget.settings(family)
+        if epochs is not None:
+            settings["epochs"] = epochs
+        grid = ExperimentGrid(name="")
+        grid.add("algorithm", functions, shorthand="", in_name=True)
+        grid.add("env_name", list(envs), shorthand="", in_name=True)
+        grid.add("seed", list(seeds if seeds is not None else budget.seeds[family]))
+        grid.add("ac_kwargs:hidden_sizes", settings.pop("hidden_sizes"))
+        grid.add("ac_kwargs:activation", getattr(torch.nn, settings.pop("activation")))
+        for key, value in settings.items():
+            grid.add(key, value)
+        grids.append((grid, "algorithm"))
+    return grids
+
+
+def make_parser(algorithm_names, default_envs_text, prog, description):
+    parser = argparse.ArgumentParser(prog=prog, description=description,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter,
+                                     epilog="budgets:\n" + "\n".join("  %-7s %s" % (name, budget.help)
+                                                                    for name, budget in BUDGETS.items()))
+    parser.add_argument("--budget", required=True, choices=sorted(BUDGETS),
+                        help="how many steps and seeds (see below)")
+    parser.add_argument("--algos", nargs="+", choices=algorithm_names, default=None, metavar="ALGO",
+                        help="only these algorithms (default: all of %s)" % ", ".join(algorithm_names))
+    parser.add_argument("--envs", nargs="+", default=None, metavar="ENV_ID",
+                        help="only these tasks (default: %s); any Gymnasium id works" % default_envs_text)
+    parser.add_argument("--seeds", nargs="+", type=int, default=None, metavar="SEED",
+                        help="only these seeds (default: the budget's)")
+    parser.add_argument("--epochs", type=int, default=None,
+                        help="train every run this many epochs instead of the budget's (a larger number "
+                             "continues finished runs)")
+    parser.add_argument("--workers", type=int, default=1,
+                        help="runs at once on this machine, each with one torch thread (default 1)")
+    parser.add_argument("--cpu", type=int, default=1,
+                        help="processes per run (on-policy algorithms only; default 1)")
+    parser.add_argument("--backend", choices=("local", "ray"), default="local",
+                        help="local: this machine; ray: one Ray task per run (pip install ray)")
+    parser.add_argument("--ray-address", default=None,
+                        help="the Ray cluster to join, e.g. auto or HEAD:6379 (default: start Ray here)")
+    parser.add_argument("--data_dir", default=None,
+                        help="where the runs go (default: data/bench/BUDGET in the repository)")
+    parser.add_argument("--status", action="store_true",
+                        help="print where every run stands (done, running, left, time left) and exit")
+    return parser
+
+
+def main(argv=None, algorithms=None, default_envs=None, prog="python bench/returns_suite.py",
+         description=None):
+    """The command; ``bench/sb3_returns.py`` calls it with its own algorithms and tasks. Returns the exit code."""
+    from spinup_lite.run import check_env_id
+    from spinup_lite.utils.errors import UserError
+    from spinup_lite.utils.run_utils import ExperimentFailed, run_grids
+
+    # One torch thread per training process, also when the runs go one by one: these networks are small, and
+    # threads fighting over the cores of a busy machine slowed an epoch down many times over here.
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    algorithms = algorithms if algorithms is not None else spinup_algorithms()
+    default_text = "those of the budget's tasks among %s" % ", ".join(default_envs) if default_envs else \
+        "the budget's"
+    args = make_parser(sorted(algorithms), default_text, prog, description or __doc__.split("\n\n")[0]
+                       ).parse_args(argv)
+    budget = BUDGETS[args.budget]
+    chosen = {name: algorithms[name] for name in (args.algos or algorithms)}
+    # The budget's tasks, or those of them that the caller runs (SB3: Hopper-v5 and HalfCheetah-v5).
+    envs = args.envs or [env_id for env_id in budget.envs if default_envs is None or env_id in default_envs]
+    data_dir = args.data_dir or osp.join(REPO, "data", "bench", args.budget)
+    try:
+        for env_id in envs:
+            check_env_id(env_id)
+        if args.epochs is not None and args.epochs < 1:
+            raise UserError("--epochs needs a whole number of epochs, 1 or more, got %d" % args.epochs)
+        grids = build_grids(budget, chosen, envs, args.seeds, args.epochs)
+        run_grids(grids, num_cpu=args.cpu, data_dir=data_dir, num_workers=args.workers, backend=args.backend,
+                  ray_address=args.ray_address, incremental=True, status_only=args.status)
+    except UserError as err:
+        print("%s: error: %s" % (osp.basename(prog.split()[-1]), " ".join(str(err).split())), file=sys.stderr)
+        return 2
+    except ExperimentFailed as failure:
+        return failure.code   # its message was printed when it happened
+    except KeyboardInterrupt:
+        print("interrupted: run the same command again to continue", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

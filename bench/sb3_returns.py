@@ -1,0 +1,217 @@
+"""Stable-Baselines3's PPO, SAC and TD3 with the benchmark's settings, logged as spinup_lite logs its runs.
+
+    python bench/sb3_returns.py --budget course --workers 2     # Hopper-v5 and HalfCheetah-v5, 3 seeds each
+    python bench/sb3_returns.py --budget course --status
+    python bench/sb3_returns.py --budget smoke --envs Pendulum-v1
+
+The same command line, budgets and machinery as ``bench/returns_suite.py`` (incremental, ``--workers``,
+``--backend ray``), and the same data directory, ``data/bench/<budget>/``: the runs are ``sb3-ppo_ENV``,
+``sb3-sac_ENV`` and ``sb3-td3_ENV`` beside spinup_lite's ``ppo_ENV`` ... Each writes ``progress.txt`` and
+``config.json`` with spinup_lite's logger, so the same columns mean the same thing:
+
+* PPO, an on-policy row per rollout of ``steps_per_epoch`` steps (``Epoch`` from 0), after its update:
+  ``AverageEpRet`` (and Std/Max/Min) over the training episodes that ended during the rollout, ``EpLen``,
+  ``TotalEnvInteracts``, ``Time``;
+* SAC and TD3, an off-policy row every ``steps_per_epoch`` steps (``Epoch`` from 1): ``AverageEpRet`` of the
+  training episodes, ``AverageTestEpRet`` (and Std/Max/Min) of ``num_test_episodes`` episodes of the
+  deterministic policy (SB3's ``predict(deterministic=True)``: the mean action for SAC) on a separate test
+  environment, ``TestEpLen``, ``TotalEnvInteracts``, ``Time``.
+
+Matched settings (each function's arguments carry spinup_lite's names and defaults): network sizes and
+activations; PPO's 4000 steps per update, full-batch gradient steps (80 at most, stopped early when the KL
+estimate passes 1.5 * target_kl), clip 0.2, gamma 0.99, lambda 0.97, policy learning rate 3e-4, no entropy
+bonus, normalized advantages, initial log-std -0.5, PyTorch's default initialization (``ortho_init=False``),
+no gradient clipping; SAC's and TD3's learning rate 1e-3, 1M buffer, batch 100, polyak 0.995 (``tau=0.005``),
+uniformly random actions for the first 10000 steps and updates from step 1000 on (SB3 ties the two to one
+``learning_starts``; a small subclass keeps them apart), one update per step, grouped at the end of each
+episode (``train_freq=(1, 'episode'), gradient_steps=-1``: spinup_lite's ``update_every=None``), SAC's fixed
+entropy coefficient 0.2, TD3's action noise 0.1, target noise 0.2 clipped at 0.5, policy delay 2.
+
+What SB3 does not let us match, so stays SB3's: PPO trains the value function in the same minibatch steps as
+the policy, with one optimizer and one learning rate (3e-4; spinup_lite: 80 separate steps at 1e-3, never
+stopped early), and its KL estimate is ``mean((r - 1) - log r)`` rather than ``mean(log pi_old - log pi)``;
+SB3's PPO episodes run on across rollouts, where spinup_lite starts a new episode with every epoch (both
+report only episodes that ended); TD3 has one learning rate for both networks (we give it ``pi_lr``). These
+runs start again from scratch after an interruption (no checkpoint); they take no ``--cpu``.
+
+Needs stable-baselines3 (``bench/requirements.txt``); the package spinup_lite never imports it.
+"""
+import sys
+import time
+
+# Only what the training functions below need lives in this file: they are sent, by value, to the process
+# that trains (this file is not importable there), so they must not use bench/returns_suite.py.
+ENVS = ("Hopper-v5", "HalfCheetah-v5")
+
+
+def _make_env(env_fn, max_ep_len):
+    """``env_fn()``, cut at ``max_ep_len`` steps when that is shorter than its own time limit."""
+    import gymnasium as gym
+
+    env = env_fn()
+    limit = env.spec.max_episode_steps if env.spec is not None else None
+    if limit is None or max_ep_len < limit:
+        env = gym.wrappers.TimeLimit(env, max_episode_steps=max_ep_len)
+    return env
+
+
+def _policy_kwargs(ac_kwargs, on_policy):
+    """SB3's policy_kwargs for spinup_lite's ``ac_kwargs`` (hidden sizes and activation)."""
+    import torch
+
+    hidden = list(ac_kwargs.get("hidden_sizes", (64, 64) if on_policy else (256, 256)))
+    activation = ac_kwargs.get("activation", torch.nn.Tanh if on_policy else torch.nn.ReLU)
+    if on_policy:
+        return dict(net_arch=dict(pi=hidden, vf=list(hidden)), activation_fn=activation, ortho_init=False,
+                    log_std_init=-0.5)
+    return dict(net_arch=hidden, activation_fn=activation)
+
+
+def _epoch_logger(logger_kwargs, config):
+    from spinup_lite.utils.logx import EpochLogger
+
+    logger = EpochLogger(**logger_kwargs)
+    logger.save_config(config)
+    return logger
+
+
+def _rows_callback(logger, on_policy, steps_per_epoch, epochs, test_env=None, num_test_episodes=0, seed=0):
+    """An SB3 callback that logs one row per epoch into ``logger`` (see the module docstring)."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class EpochRows(BaseCallback):
+        def __init__(self):
+            super().__init__()
+            self.start, self.epoch, self.rollout_done = time.time(), 0, False
+            self.test_seeded = False
+
+        def _on_step(self):
+            for info in self.locals["infos"]:
+                if "episode" in info:   # added by SB3's Monitor wrapper when an episode ends
+                    logger.store(EpRet=info["episode"]["r"], EpLen=info["episode"]["l"])
+            if on_policy or self.num_timesteps % steps_per_epoch:
+                return True
+            self.epoch = self.num_timesteps // steps_per_epoch
+            self._test()
+            logger.log_tabular("Epoch", self.epoch)
+            logger.log_tabular("EpRet", with_min_and_max=True)
+            logger.log_tabular("TestEpRet", with_min_and_max=True)
+            logger.log_tabular("EpLen", average_only=True)
+            logger.log_tabular("TestEpLen", average_only=True)
+            logger.log_tabular("TotalEnvInteracts", self.num_timesteps)
+            logger.log_tabular("Time", time.time() - self.start)
+            logger.dump_tabular()
+            return self.epoch < epochs   # False ends learn() exactly at the last epoch
+
+        def _test(self):
+            for _ in range(num_test_episodes):
+                obs, _ = test_env.reset(seed=None if self.test_seeded else seed + 10000)
+                self.test_seeded = True
+                ep_ret, ep_len, over = 0.0, 0, False
+                while not over:
+                    action, _ = self.model.predict(obs, deterministic=True)
+                    obs, rew, terminated, truncated, _ = test_env.step(action)
+                    ep_ret, ep_len, over = ep_ret + float(rew), ep_len + 1, terminated or truncated
+                logger.store(TestEpRet=ep_ret, TestEpLen=ep_len)
+
+        # On-policy: the row of a rollout is written once its update is done, at the next rollout's start.
+        def _on_rollout_end(self):
+            self.rollout_done = on_policy
+
+        def _on_rollout_start(self):
+            self._dump_on_policy_row()
+
+        def _on_training_end(self):
+            self._dump_on_policy_row()
+
+        def _dump_on_policy_row(self):
+            if not self.rollout_done:
+                return
+            logger.log_tabular("Epoch", self.epoch)
+            logger.log_tabular("EpRet", with_min_and_max=True)
+            logger.log_tabular("EpLen", average_only=True)
+            logger.log_tabular("TotalEnvInteracts", self.num_timesteps)
+            logger.log_tabular("Time", time.time() - self.start)
+            logger.dump_tabular()
+            self.epoch += 1
+            self.rollout_done = False
+
+    return EpochRows()
+
+
+def sb3_ppo(env_fn, ac_kwargs=dict(), seed=0, steps_per_epoch=4000, epochs=50, gamma=0.99, clip_ratio=0.2,
+            pi_lr=3e-4, train_pi_iters=80, lam=0.97, max_ep_len=1000, target_kl=0.01, logger_kwargs=dict()):
+    """SB3's PPO with spinup_lite's PPO settings (module docstring); one progress row per epoch."""
+    logger = _epoch_logger(logger_kwargs, dict(locals(), algo="stable_baselines3.PPO"))
+    from stable_baselines3 import PPO
+
+    env = _make_env(env_fn, max_ep_len)
+    model = PPO("MlpPolicy", env, n_steps=steps_per_epoch, batch_size=steps_per_epoch, n_epochs=train_pi_iters,
+                learning_rate=pi_lr, gamma=gamma, gae_lambda=lam, clip_range=clip_ratio, ent_coef=0.0,
+                max_grad_norm=float("inf"), target_kl=target_kl, normalize_advantage=True,
+                policy_kwargs=_policy_kwargs(ac_kwargs, on_policy=True), seed=seed, device="cpu", verbose=0)
+    model.learn(total_timesteps=steps_per_epoch * epochs,
+                callback=_rows_callback(logger, True, steps_per_epoch, epochs))
+
+
+def _with_random_warmup(algorithm_class, start_steps):
+    """``algorithm_class`` acting uniformly at random for the first ``start_steps`` steps, whatever its
+    ``learning_starts`` (which then only says when the updates begin, like spinup_lite's update_after)."""
+    class WithRandomWarmup(algorithm_class):
+        def _sample_action(self, learning_starts, action_noise=None, n_envs=1):
+            return super()._sample_action(start_steps, action_noise, n_envs)
+
+    WithRandomWarmup.__name__ = algorithm_class.__name__
+    return WithRandomWarmup
+
+
+def _off_policy(algorithm, env_fn, ac_kwargs, seed, steps_per_epoch, epochs, start_steps, update_after,
+                num_test_episodes, max_ep_len, logger, **algorithm_kwargs):
+    """Train SB3's ``algorithm`` ('SAC' or 'TD3') with the shared off-policy settings."""
+    import stable_baselines3
+
+    env, test_env = _make_env(env_fn, max_ep_len), _make_env(env_fn, max_ep_len)
+    model_class = _with_random_warmup(getattr(stable_baselines3, algorithm), start_steps)
+    model = model_class("MlpPolicy", env, learning_starts=update_after, train_freq=(1, "episode"),
+                        gradient_steps=-1, policy_kwargs=_policy_kwargs(ac_kwargs, on_policy=False), seed=seed,
+                        device="cpu", verbose=0, **algorithm_kwargs)
+    callback = _rows_callback(logger, False, steps_per_epoch, epochs, test_env, num_test_episodes, seed)
+    model.learn(total_timesteps=steps_per_epoch * epochs, callback=callback)
+
+
+def sb3_sac(env_fn, ac_kwargs=dict(), seed=0, steps_per_epoch=5000, epochs=100, replay_size=int(1e6), gamma=0.99,
+            polyak=0.995, lr=1e-3, alpha=0.2, batch_size=100, start_steps=10000, update_after=1000,
+            num_test_episodes=10, max_ep_len=1000, logger_kwargs=dict()):
+    """SB3's SAC with spinup_lite's SAC settings (module docstring); one progress row per epoch."""
+    logger = _epoch_logger(logger_kwargs, dict(locals(), algo="stable_baselines3.SAC"))
+    _off_policy("SAC", env_fn, ac_kwargs, seed, steps_per_epoch, epochs, start_steps, update_after,
+                num_test_episodes, max_ep_len, logger, learning_rate=lr, buffer_size=replay_size,
+                batch_size=batch_size, tau=1 - polyak, gamma=gamma, ent_coef=alpha)
+
+
+def sb3_td3(env_fn, ac_kwargs=dict(), seed=0, steps_per_epoch=5000, epochs=100, replay_size=int(1e6), gamma=0.99,
+            polyak=0.995, pi_lr=1e-3, batch_size=100, start_steps=10000, update_after=1000, act_noise=0.1,
+            target_noise=0.2, noise_clip=0.5, policy_delay=2, num_test_episodes=10, max_ep_len=1000,
+            logger_kwargs=dict()):
+    """SB3's TD3 with spinup_lite's TD3 settings (module docstring); one progress row per epoch."""
+    logger = _epoch_logger(logger_kwargs, dict(locals(), algo="stable_baselines3.TD3"))  # before any import
+    import numpy as np
+    from stable_baselines3.common.noise import NormalActionNoise
+
+    act_dim = env_fn().action_space.shape[0]
+    # SB3 adds the noise to actions scaled to [-1, 1]; spinup_lite in the env's units: the same for the
+    # tasks here, whose action bounds are [-1, 1].
+    noise = NormalActionNoise(np.zeros(act_dim), act_noise * np.ones(act_dim))
+    _off_policy("TD3", env_fn, ac_kwargs, seed, steps_per_epoch, epochs, start_steps, update_after,
+                num_test_episodes, max_ep_len, logger, learning_rate=pi_lr, buffer_size=replay_size,
+                batch_size=batch_size, tau=1 - polyak, gamma=gamma, action_noise=noise,
+                policy_delay=policy_delay, target_policy_noise=target_noise, target_noise_clip=noise_clip)
+
+
+if __name__ == "__main__":
+    import returns_suite   # bench/ is sys.path[0] when this file runs as a script
+
+    ALGORITHMS = {"sb3_ppo": (returns_suite.ON_POLICY, sb3_ppo), "sb3_sac": (returns_suite.OFF_POLICY, sb3_sac),
+                  "sb3_td3": (returns_suite.OFF_POLICY, sb3_td3)}
+    sys.exit(returns_suite.main(algorithms=ALGORITHMS, default_envs=ENVS, prog="python bench/sb3_returns.py",
+                                description=__doc__.split("\n\n")[0]))

@@ -1,0 +1,164 @@
+"""Tests of the returns benchmark's commands: bench/returns_suite.py and bench/sb3_returns.py.
+
+The budgets' settings are checked without training. The commands themselves run their smoke budget on
+CartPole-v1 or Pendulum-v1: a few hundred steps per run.
+"""
+import importlib.util
+import os
+import os.path as osp
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import torch
+
+from spinup_lite.utils.run_utils import run_state
+
+REPO = osp.dirname(osp.dirname(osp.dirname(osp.abspath(__file__))))
+SUITE = osp.join(REPO, "bench", "returns_suite.py")
+SB3_SUITE = osp.join(REPO, "bench", "sb3_returns.py")
+
+
+def _load_suite():
+    spec = importlib.util.spec_from_file_location("returns_suite", SUITE)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _command(script, *args):
+    return [sys.executable, script] + list(args)
+
+
+def _env():
+    return dict(os.environ, SPINUP_LITE_WAIT="0")
+
+
+def _progress(run_dir):
+    """The lines of progress.txt (header first)."""
+    with open(osp.join(run_dir, "progress.txt")) as f:
+        return f.read().splitlines()
+
+
+def _column(lines, name):
+    column = lines[0].split("\t").index(name)
+    return [float(line.split("\t")[column]) for line in lines[1:]]
+
+
+# ----------------------------------------------------------------------------------------------------------
+# The budgets: the published experiment's settings
+# ----------------------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("budget, on_epochs, off_epochs, on_seeds, off_seeds", [
+    ("course", 125, 10, 3, 3),      # 500k / 4000 and 100k / 10000 steps
+    ("full", 750, 300, 3, 10),      # 3M steps
+])
+def test_budgets_give_the_benchmark_settings(tmp_path, budget, on_epochs, off_epochs, on_seeds, off_seeds):
+    suite = _load_suite()
+    data_dir = str(tmp_path / "bench")
+    runs = []
+    for grid, thunk in suite.build_grids(suite.BUDGETS[budget], suite.spinup_algorithms(), suite.ENVS):
+        runs += grid.jobs(thunk, data_dir=data_dir)
+    assert len(runs) == 3 * 5 * on_seeds + 3 * 5 * off_seeds
+    names = {run.name for run in runs}
+    assert {"ppo_hopper-v5", "vpg_ant-v5", "trpo_swimmer-v5", "sac_halfcheetah-v5", "td3_walker2d-v5"} <= names
+    for run in runs:
+        algo = run.function.__name__
+        kwargs = run.kwargs
+        assert run.output_dir == osp.join(data_dir, run.name, "%s_s%d" % (run.name, kwargs["seed"]))
+        if algo in ("vpg", "trpo", "ppo"):
+            assert kwargs["ac_kwargs"] == dict(hidden_sizes=(64, 32), activation=torch.nn.Tanh)
+            assert (kwargs["steps_per_epoch"], kwargs["epochs"]) == (4000, on_epochs)
+            assert set(kwargs) == {"env_name", "seed", "ac_kwargs", "steps_per_epoch", "epochs"}
+        else:
+            assert kwargs["ac_kwargs"] == dict(hidden_sizes=(400, 300), activation=torch.nn.ReLU)
+            assert (kwargs["steps_per_epoch"], kwargs["epochs"]) == (10000, off_epochs)
+            assert (kwargs["batch_size"], kwargs["num_test_episodes"]) == (100, 10)
+    seeds = {run.kwargs["seed"] for run in runs if run.function.__name__ == "sac"}
+    assert len(seeds) == off_seeds
+
+
+def test_bad_environment_is_a_one_line_error():
+    result = subprocess.run(_command(SUITE, "--budget", "smoke", "--envs", "Hoper-v5", "--status"),
+                            capture_output=True, text=True, env=_env())
+    assert result.returncode == 2
+    assert result.stderr.count("\n") == 1 and "did you mean Hopper-v5" in result.stderr
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Stopped with SIGKILL, started again: nothing lost, nothing done twice
+# ----------------------------------------------------------------------------------------------------------
+
+def test_killed_suite_continues_where_it_stopped(tmp_path):
+    data_dir = str(tmp_path / "bench")
+    epochs = 15
+    args = ["--budget", "smoke", "--algos", "ppo", "--envs", "CartPole-v1", "--seeds", "0", "1",
+            "--epochs", str(epochs), "--data_dir", data_dir]
+    first, second = (osp.join(data_dir, "ppo_cartpole-v1", "ppo_cartpole-v1_s%d" % seed) for seed in (0, 1))
+    log = open(str(tmp_path / "first.log"), "w")
+    suite = subprocess.Popen(_command(SUITE, *args), stdout=log, stderr=subprocess.STDOUT, env=_env())
+    try:
+        # Wait until the first run is finished and the second has a checkpoint, but epochs still to go.
+        deadline = time.time() + 240
+        while time.time() < deadline and suite.poll() is None:
+            state, done, _ = run_state(second, epochs)
+            if (run_state(first, epochs)[0] == "done" and
+                    osp.isfile(osp.join(second, "pyt_save", "checkpoint.pt")) and 2 <= done <= epochs - 3):
+                break
+            time.sleep(0.05)
+        assert suite.poll() is None, "the suite ended before it could be stopped mid-way"
+        suite.send_signal(signal.SIGKILL)
+        suite.wait()
+    finally:
+        if suite.poll() is None:
+            suite.kill()
+        log.close()
+    first_rows = _progress(first)
+    assert _column(first_rows, "Epoch") == list(range(epochs))
+    # The training subprocess died with the suite: its folder is not locked for long.
+    deadline = time.time() + 20
+    while run_state(second, epochs)[0] == "running" and time.time() < deadline:
+        time.sleep(0.1)
+    state, done, _ = run_state(second, epochs)
+    assert state == "partial" and 2 <= done < epochs
+
+    again = subprocess.run(_command(SUITE, *args), capture_output=True, text=True, env=_env())
+    assert again.returncode == 0, again.stdout[-2000:] + again.stderr[-2000:]
+    assert "done     ppo_cartpole-v1_s0" in again.stdout
+    assert "left     ppo_cartpole-v1_s1" in again.stdout and "continues from its checkpoint" in again.stdout
+    assert "ppo_cartpole-v1_s1 finished (continued from its checkpoint)" in again.stdout
+    assert "Resuming from the end of epoch" in again.stdout
+    assert _progress(first) == first_rows                 # the finished run was not touched
+    second_rows = _progress(second)
+    assert _column(second_rows, "Epoch") == list(range(epochs))   # every epoch once, in order
+    assert _column(second_rows, "TotalEnvInteracts") == [200.0 * (epoch + 1) for epoch in range(epochs)]
+
+    # A third time: nothing left to do.
+    third = subprocess.run(_command(SUITE, *args), capture_output=True, text=True, env=_env())
+    assert third.returncode == 0 and "Nothing to start" in third.stdout
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Stable-Baselines3 side by side
+# ----------------------------------------------------------------------------------------------------------
+
+def test_sb3_runs_write_progress_in_our_format(tmp_path):
+    pytest.importorskip("stable_baselines3", reason="bench/requirements.txt installs stable-baselines3")
+    suite = _load_suite()
+    data_dir = str(tmp_path / "bench")
+    result = subprocess.run(_command(SB3_SUITE, "--budget", "smoke", "--envs", "Pendulum-v1", "--data_dir", data_dir),
+                            capture_output=True, text=True, env=_env())
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
+    for algo, family, first_epoch in [("sb3-ppo", suite.ON_POLICY, 0), ("sb3-sac", suite.OFF_POLICY, 1),
+                                      ("sb3-td3", suite.OFF_POLICY, 1)]:
+        name = "%s_pendulum-v1" % algo
+        rows = _progress(osp.join(data_dir, name, name + "_s0"))
+        assert _column(rows, "Epoch") == [first_epoch, first_epoch + 1]
+        assert _column(rows, "TotalEnvInteracts") == [200.0, 400.0]
+        returns = _column(rows, suite.METRIC[family])
+        # Pendulum's return per 200-step episode lies in [-16.3 * 200, 0].
+        assert all(-3300 < value <= 0 for value in returns)
+        assert {"AverageEpRet", "StdEpRet", "MaxEpRet", "MinEpRet", "Time"} <= set(rows[0].split("\t"))
+        assert osp.isfile(osp.join(data_dir, name, name + "_s0", "config.json"))
