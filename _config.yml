@@ -25,7 +25,8 @@ execute:
   # so it would serve the Chinese page the English outputs (English plot labels). What is expensive, a
   # page's training run, is made once and reused by spinup_lite.book.train_once instead (DESIGN.md).
   execute_notebooks: force
-  timeout: 120
+  # A guard against a hung cell, not the pages' budget (about 60-90 s per page, measured and kept by hand).
+  timeout: 300
   allow_errors: false
   raise_on_error: true   # any cell error stops the build (on top of -W turning warnings into errors)
   show_tb: true

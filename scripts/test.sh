@@ -7,6 +7,9 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export MUJOCO_GL="${MUJOCO_GL:-egl}"
+# One OpenMP/torch thread per process: the course's networks are small, nbval and pytest run two processes
+# at once on a 2-core machine, and two threads each made training up to ten times slower (spin-waiting).
+export OMP_NUM_THREADS="${OMP_NUM_THREADS:-1}"
 workers="${PYTEST_WORKERS:-2}"
 
 step() { printf '\n==== %s\n' "$*"; }

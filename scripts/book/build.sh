@@ -19,6 +19,9 @@ if [[ -z "${XDG_RUNTIME_DIR:-}" || ! -d "${XDG_RUNTIME_DIR}" ]]; then
     chmod 700 "$XDG_RUNTIME_DIR"
 fi
 
+# One OpenMP/torch thread per kernel: the pages' networks are small, and more threads than free cores
+# made training several times slower.
+export OMP_NUM_THREADS="${OMP_NUM_THREADS:-1}"
 jupyter-book build . -W -n --keep-going
 echo
 echo "The book is in _build/html/; open _build/html/index.html (it forwards to book/index.html)."
