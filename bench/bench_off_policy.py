@@ -3,6 +3,8 @@
     python bench/bench_off_policy.py                      # SAC and TD3, Hopper-v5, 3000 measured steps
     python bench/bench_off_policy.py --algos sac --steps 5000 --threads 2 --repeats 2
     python bench/bench_off_policy.py --repeats 3 --sb3-ftz         # also SB3 with denormals flushed
+    python bench/bench_off_policy.py --algos ddpg --threads 2      # DDPG, two torch threads
+    python bench/bench_off_policy.py --learning-check 20000 --before /tmp/old   # same-seed SAC, two versions
 
 What is measured: environment steps per second *including the gradient updates*, on Hopper-v5 with (400, 300)
 networks, batch 100, a 1M replay buffer, ``update_every=50`` (50 updates every 50 steps; SB3:
@@ -31,6 +33,7 @@ import argparse
 import json
 import os
 import resource
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -47,16 +50,19 @@ def peak_rss_mb():
 
 
 def time_isolated(fn, n):
-    """Seconds per call of ``fn`` (best of three rounds of ``n`` calls, after a few warm-up calls)."""
+    """``(wall-clock, CPU)`` seconds per call of ``fn``: medians of five rounds of ``n // 5`` calls each, after a
+    few warm-up calls. CPU time is that of the whole process (all its threads), which a busy machine disturbs
+    less than wall-clock time."""
     for _ in range(5):
         fn()
-    best = float("inf")
-    for _ in range(3):
-        start = time.perf_counter()
-        for _ in range(n):
+    walls, cpus = [], []
+    for _ in range(5):
+        start, cpu_start = time.perf_counter(), time.process_time()
+        for _ in range(max(1, n // 5)):
             fn()
-        best = min(best, (time.perf_counter() - start) / n)
-    return best
+        walls.append((time.perf_counter() - start) / max(1, n // 5))
+        cpus.append((time.process_time() - cpu_start) / max(1, n // 5))
+    return statistics.median(walls), statistics.median(cpus)
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -99,17 +105,17 @@ def run_spinup_lite(algo, steps, warmup, update_every):
     update, buffer, logger = captured["update"], captured["buffer"], captured["logger"]
     counter = iter(range(10 ** 9))
     with off_policy.denormals_flushed_to_zero():    # as train_loop runs its updates
-        update_time = time_isolated(lambda: update(buffer.sample_batch(100), next(counter)), 200)
+        update_time, update_cpu = time_isolated(lambda: update(buffer.sample_batch(100), next(counter)), 200)
     logger.epoch_dict.clear()
     return dict(steps_per_s=steps / window, cpu_ms_per_step=(cpu_marks[1] - cpu_marks[0]) / steps * 1e3,
-                update_ms=update_time * 1e3, peak_rss_mb=peak_rss_mb())
+                update_ms=update_time * 1e3, update_cpu_ms=update_cpu * 1e3, peak_rss_mb=peak_rss_mb())
 
 
 def run_sb3(algo, steps, warmup, update_every, flush_denormal=False):
     import gymnasium as gym
     import numpy as np
     import torch
-    from stable_baselines3 import SAC, TD3
+    from stable_baselines3 import DDPG, SAC, TD3
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.noise import NormalActionNoise
 
@@ -131,8 +137,12 @@ def run_sb3(algo, steps, warmup, update_every, flush_denormal=False):
         model = SAC("MlpPolicy", env, ent_coef=0.2, **common)
     else:
         act_dim = env.action_space.shape[0]
-        model = TD3("MlpPolicy", env, action_noise=NormalActionNoise(np.zeros(act_dim), 0.1 * np.ones(act_dim)),
-                    policy_delay=2, target_policy_noise=0.2, target_noise_clip=0.5, **common)
+        noise = NormalActionNoise(np.zeros(act_dim), 0.1 * np.ones(act_dim))
+        if algo == "td3":
+            model = TD3("MlpPolicy", env, action_noise=noise, policy_delay=2, target_policy_noise=0.2,
+                        target_noise_clip=0.5, **common)
+        else:
+            model = DDPG("MlpPolicy", env, action_noise=noise, **common)
     if flush_denormal:
         # Optional: give SB3 the same denormal flushing that spinup_lite's train_loop uses (SB3 does not).
         torch.set_flush_denormal(True)
@@ -140,9 +150,9 @@ def run_sb3(algo, steps, warmup, update_every, flush_denormal=False):
     model.learn(total_timesteps=2 * steps, callback=timer)
     (wall_1, cpu_1), (wall_2, cpu_2) = timer.times[steps], timer.times[2 * steps]
     # One gradient step of SB3 in isolation, the same way.
-    update_time = time_isolated(lambda: model.train(gradient_steps=1, batch_size=100), 200)
+    update_time, update_cpu = time_isolated(lambda: model.train(gradient_steps=1, batch_size=100), 200)
     return dict(steps_per_s=steps / (wall_2 - wall_1), cpu_ms_per_step=(cpu_2 - cpu_1) / steps * 1e3,
-                update_ms=update_time * 1e3, peak_rss_mb=peak_rss_mb())
+                update_ms=update_time * 1e3, update_cpu_ms=update_cpu * 1e3, peak_rss_mb=peak_rss_mb())
 
 
 def full_buffer_memory():
@@ -174,11 +184,40 @@ def full_buffer_memory():
                 checkpoint_mb=size_mb)
 
 
+def learning_run(steps, start_steps):
+    """SAC on Hopper-v5, seed 0, default networks and settings, for ``steps`` steps in four epochs.
+
+    Learning starts after ``start_steps`` steps in both the old code (whose warm-up ran no updates) and the new
+    (``update_after=start_steps``), so two versions of the package run the same schedule and can be compared
+    row by row. Returns the progress rows (Epoch, AverageEpRet, AverageTestEpRet, AverageLossQ, ...).
+    """
+    import inspect
+
+    import gymnasium as gym
+
+    import spinup_lite
+
+    out_dir = tempfile.mkdtemp(prefix="bench_learning_")
+    kwargs = dict(seed=0, steps_per_epoch=steps // 4, epochs=4, start_steps=start_steps, num_test_episodes=5,
+                  logger_kwargs=dict(output_dir=out_dir))
+    if "update_after" in inspect.signature(spinup_lite.sac).parameters:
+        kwargs["update_after"] = start_steps
+    start = time.time()
+    spinup_lite.sac(lambda: gym.make(ENV_ID), **kwargs)
+    with open(os.path.join(out_dir, "progress.txt")) as f:
+        header, *rows = [line.rstrip("\n").split("\t") for line in f]
+    keep = ("Epoch", "AverageEpRet", "AverageTestEpRet", "LossQ", "LossPi")
+    return dict(rows=[{key: row[header.index(key)] for key in keep} for row in rows],
+                seconds=time.time() - start, package=os.path.dirname(spinup_lite.__file__))
+
+
 def child_main(args):
     import torch
     torch.set_num_threads(args.threads)
     if args.child == "memory":
         result = full_buffer_memory()
+    elif args.child == "learning":
+        result = learning_run(args.learning_check, args.warmup)
     else:
         lib, algo = args.child.split(":")
         if lib == "spinup_lite":
@@ -188,10 +227,12 @@ def child_main(args):
     print("RESULT " + json.dumps(result))
 
 
-def run_child(args, what):
+def run_child(args, what, package_root=None):
     cmd = [sys.executable, os.path.abspath(__file__), "--child", what, "--steps", str(args.steps),
-           "--warmup", str(args.warmup), "--update-every", str(args.update_every), "--threads", str(args.threads)]
-    env = dict(os.environ, PYTHONPATH=os.path.dirname(HERE) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+           "--warmup", str(args.warmup), "--update-every", str(args.update_every), "--threads", str(args.threads),
+           "--learning-check", str(args.learning_check)]
+    root = package_root or os.path.dirname(HERE)
+    env = dict(os.environ, PYTHONPATH=root + os.pathsep + os.environ.get("PYTHONPATH", ""))
     proc = subprocess.run(cmd, capture_output=True, text=True, env=env)
     lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT ")]
     if proc.returncode != 0 or not lines:
@@ -199,9 +240,25 @@ def run_child(args, what):
     return json.loads(lines[-1][len("RESULT "):])
 
 
+def learning_check(args):
+    """Run :func:`learning_run` with each package and print the rows side by side."""
+    print("SAC on %s, seed 0, %d steps in 4 epochs, learning starts after %d steps; load average %s"
+          % (ENV_ID, args.learning_check, args.warmup, " ".join("%.2f" % x for x in os.getloadavg())))
+    roots = ([("before", os.path.abspath(args.before))] if args.before else []) + [("this", None)]
+    results = {name: run_child(args, "learning", root) for name, root in roots}
+    for name, result in results.items():
+        print("%-6s %s (%.0f s)" % (name, result["package"], result["seconds"]))
+        for row in result["rows"]:
+            print("       " + "  ".join("%s %s" % item for item in row.items()))
+    if args.before:
+        same = results["before"]["rows"] == results["this"]["rows"]
+        print("identical rows: %s" % ("yes" if same else "no (compare the returns above: within noise?)"))
+    print("load average at end: %s" % " ".join("%.2f" % x for x in os.getloadavg()))
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--algos", nargs="+", default=["sac", "td3"], choices=["sac", "td3"])
+    parser.add_argument("--algos", nargs="+", default=["sac", "td3"], choices=["sac", "td3", "ddpg"])
     parser.add_argument("--steps", type=int, default=3000, help="timed environment steps (run length 2x)")
     parser.add_argument("--warmup", type=int, default=1000, help="random steps before learning starts")
     parser.add_argument("--update-every", type=int, default=50)
@@ -209,16 +266,26 @@ def main():
     parser.add_argument("--repeats", type=int, default=1, help="alternate the two libraries this many times")
     parser.add_argument("--sb3-ftz", action="store_true",
                         help="also run SB3 with denormals flushed to zero, as spinup_lite's updates run")
+    parser.add_argument("--learning-check", type=int, default=0, metavar="STEPS",
+                        help="instead of timing: a SAC run of STEPS steps on Hopper-v5 (seed 0; learning starts "
+                             "after --warmup steps), printed per epoch, with this repository's package and, with "
+                             "--before, another copy of it")
+    parser.add_argument("--before", metavar="ROOT",
+                        help="with --learning-check: the root of another copy of the repository (e.g. an older "
+                             "commit unpacked with git archive) to run the same way and compare with")
     parser.add_argument("--child", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
         return child_main(args)
+    if args.learning_check:
+        return learning_check(args)
     if args.warmup > args.steps:
         parser.error("--warmup must not exceed --steps (the timed window must have updates throughout)")
 
     print("%s, networks %s, batch 100, buffer 1M, %d updates every %d steps, warm-up %d, %d timed steps, "
           "%d torch thread(s)" % (ENV_ID, HIDDEN, args.update_every, args.update_every, args.warmup,
                                   args.steps, args.threads))
+    print("load average at start: %s" % " ".join("%.2f" % x for x in os.getloadavg()))
     libs = ("spinup_lite", "sb3") + (("sb3+ftz",) if args.sb3_ftz else ())
     summary = {}
     for algo in args.algos:
@@ -226,28 +293,37 @@ def main():
         for _ in range(args.repeats):
             for lib in libs:
                 results[lib].append(run_child(args, "%s:%s" % (lib, algo)))
-        best = {lib: max(rs, key=lambda r: r["steps_per_s"]) for lib, rs in results.items()}
+        # Medians, not best runs: on a shared machine a lucky run says little. The ratio is also taken run
+        # by run (each spinup_lite run against the SB3 run right after it), which cancels slow phases of
+        # the machine that hit both, and the median of those paired ratios is reported.
+        median = {lib: {key: statistics.median(r[key] for r in rs) for key in rs[0]}
+                  for lib, rs in results.items()}
         for lib in libs:
-            r = best[lib]
+            r = median[lib]
             bound = 1e3 / r["update_ms"]
             runs_per_s = ", ".join("%.1f" % x["steps_per_s"] for x in results[lib])
             runs_cpu = ", ".join("%.2f" % x["cpu_ms_per_step"] for x in results[lib])
-            print("%-4s %-12s %7.1f steps/s (runs: %s) | %.2f CPU ms/step (runs: %s) | one update %.2f ms -> "
-                  "bound %.1f steps/s, reached %3.0f%% | peak RSS %.0f MB"
+            print("%-4s %-12s %7.1f steps/s (runs: %s) | %.2f CPU ms/step (runs: %s) | one update %.2f ms "
+                  "(%.2f CPU ms) -> bound %.1f steps/s, reached %3.0f%% | peak RSS %.0f MB"
                   % (algo.upper(), lib, r["steps_per_s"], runs_per_s, r["cpu_ms_per_step"], runs_cpu,
-                     r["update_ms"], bound, 100 * r["steps_per_s"] / bound, r["peak_rss_mb"]))
-        ratios = {lib: best["spinup_lite"]["steps_per_s"] / best[lib]["steps_per_s"] for lib in libs[1:]}
-        cpu_ratios = {lib: min(x["cpu_ms_per_step"] for x in results[lib])
-                      / min(x["cpu_ms_per_step"] for x in results["spinup_lite"]) for lib in libs[1:]}
+                     r["update_ms"], r["update_cpu_ms"], bound, 100 * r["steps_per_s"] / bound,
+                     r["peak_rss_mb"]))
+        ratios, cpu_ratios = {}, {}
         for lib in libs[1:]:
-            print("%-4s ratio spinup_lite / %s: %.2fx in steps/s (best runs), %.2fx in CPU time per step"
-                  % (algo.upper(), lib, ratios[lib], cpu_ratios[lib]))
-        summary[algo] = dict(best, ratio=ratios["sb3"], cpu_ratio=cpu_ratios["sb3"], runs=results)
+            paired = [ours["steps_per_s"] / theirs["steps_per_s"]
+                      for ours, theirs in zip(results["spinup_lite"], results[lib])]
+            ratios[lib] = statistics.median(paired)
+            cpu_ratios[lib] = median[lib]["cpu_ms_per_step"] / median["spinup_lite"]["cpu_ms_per_step"]
+            print("%-4s ratio spinup_lite / %s: %.2fx in steps/s (median of paired runs: %s), %.2fx in CPU "
+                  "time per step (medians)" % (algo.upper(), lib, ratios[lib],
+                                                ", ".join("%.2f" % x for x in paired), cpu_ratios[lib]))
+        summary[algo] = dict(median, ratio=ratios["sb3"], cpu_ratio=cpu_ratios["sb3"], runs=results)
     memory = run_child(args, "memory")
     print("Full 1M Hopper buffer + SAC networks: peak RSS %.0f MB (%.0f MB before the buffer); checkpoint "
           "%.0f MB written in %.2f s" % (memory["peak_rss_mb"], memory["rss_before_buffer_mb"],
                                           memory["checkpoint_mb"], memory["checkpoint_s"]))
     summary["full_buffer"] = memory
+    print("load average at end: %s" % " ".join("%.2f" % x for x in os.getloadavg()))
     print("JSON " + json.dumps(summary))
 
 

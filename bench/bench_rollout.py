@@ -7,11 +7,16 @@ Measures, on HalfCheetah-v5 (MuJoCo), single process, one CPU thread:
   loop VPG/TRPO/PPO run (policy forward pass, sampling, value estimate, buffer writes, bookkeeping),
   without any update.
 
-It prints both rates in env steps per second and their ratio (the target is at least 60%).
+It prints both rates in env steps per second and their ratio (the target is at least 60%), for each run and
+as the median over the runs. Each run measures both loops right after each other, so a busy machine slows
+both alike; the ratio is also given in CPU time of the process (``time.process_time``), which other programs
+on a shared machine disturb less than wall-clock time.
 
-    python bench/bench_rollout.py [--steps 20000] [--env HalfCheetah-v5] [--repeats 3]
+    python bench/bench_rollout.py [--steps 20000] [--env HalfCheetah-v5] [--repeats 5]
 """
 import argparse
+import os
+import statistics
 import time
 
 import gymnasium as gym
@@ -23,14 +28,15 @@ from spinup_lite.utils.logx import EpochLogger
 
 
 def raw_steps_per_second(env, n_steps):
+    """``(wall-clock, CPU)`` steps per second of ``env.step`` with random actions, resets included."""
     env.reset(seed=0)
     env.action_space.seed(0)
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     for _ in range(n_steps):
         _, _, terminated, truncated, _ = env.step(env.action_space.sample())
         if terminated or truncated:
             env.reset()
-    return n_steps / (time.perf_counter() - start)
+    return n_steps / (time.perf_counter() - start), n_steps / (time.process_time() - cpu_start)
 
 
 class _NoLogger(EpochLogger):
@@ -41,36 +47,45 @@ class _NoLogger(EpochLogger):
 
 
 def rollout_steps_per_second(env, n_steps):
+    """``(wall-clock, CPU)`` steps per second of ``on_policy.collect_epoch`` with the default actor-critic."""
     torch.manual_seed(0)
     env.reset(seed=0)
     ac = core.MLPActorCritic(env.observation_space, env.action_space)
     buf = on_policy.make_buffer(env, n_steps, gamma=0.99, lam=0.97)
     logger = _NoLogger()
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     on_policy.collect_epoch(env, ac, buf, logger, max_ep_len=1000)
-    elapsed = time.perf_counter() - start
+    elapsed, cpu_elapsed = time.perf_counter() - start, time.process_time() - cpu_start
     buf.get()  # empties the buffer (and checks that it was filled exactly)
-    return n_steps / elapsed
+    return n_steps / elapsed, n_steps / cpu_elapsed
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--env", default="HalfCheetah-v5")
     parser.add_argument("--steps", type=int, default=20000)
-    parser.add_argument("--repeats", type=int, default=3, help="take the best of this many runs of each")
+    parser.add_argument("--repeats", type=int, default=5, help="runs of the pair of measurements")
     args = parser.parse_args()
     torch.set_num_threads(1)
 
     env = gym.make(args.env)
-    # Alternate the two measurements so that a busy machine slows both alike; keep the best of each.
-    raw, rollout = 0.0, 0.0
-    for _ in range(args.repeats):
-        raw = max(raw, raw_steps_per_second(env, args.steps))
-        rollout = max(rollout, rollout_steps_per_second(env, args.steps))
-    print("environment:          %s, %d steps per measurement, best of %d" % (args.env, args.steps, args.repeats))
-    print("raw env.step:         %9.0f steps/s" % raw)
-    print("on-policy rollout:    %9.0f steps/s" % rollout)
-    print("rollout / raw:        %9.1f %%  (target >= 60 %%)" % (100.0 * rollout / raw))
+    print("environment: %s, %d steps per measurement, %d runs, load average at start %s"
+          % (args.env, args.steps, args.repeats, " ".join("%.2f" % x for x in os.getloadavg())))
+    ratios, cpu_ratios, raws, rollouts = [], [], [], []
+    for run in range(args.repeats):
+        raw, raw_cpu = raw_steps_per_second(env, args.steps)
+        rollout, rollout_cpu = rollout_steps_per_second(env, args.steps)
+        raws.append(raw)
+        rollouts.append(rollout)
+        ratios.append(rollout / raw)
+        cpu_ratios.append(rollout_cpu / raw_cpu)
+        print("run %d: raw env.step %7.0f steps/s, rollout %7.0f steps/s: %5.1f %% (CPU time: %5.1f %%)"
+              % (run + 1, raw, rollout, 100 * ratios[-1], 100 * cpu_ratios[-1]))
+    print("median raw env.step:  %9.0f steps/s" % statistics.median(raws))
+    print("median rollout:       %9.0f steps/s" % statistics.median(rollouts))
+    print("rollout / raw:        %9.1f %%  median of the runs' ratios (target >= 60 %%); CPU time: %.1f %%"
+          % (100 * statistics.median(ratios), 100 * statistics.median(cpu_ratios)))
+    print("load average at end:  %s" % " ".join("%.2f" % x for x in os.getloadavg()))
 
 
 if __name__ == "__main__":

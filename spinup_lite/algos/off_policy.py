@@ -9,16 +9,22 @@ else is the same and lives here, so that ``ddpg.py``, ``td3.py`` and ``sac.py`` 
 * :func:`train_loop` runs the environment, decides *when* to update (:func:`updates_due`), tests the
   deterministic policy after every epoch, logs, saves the model and writes resume checkpoints.
 
-Update schedule (the same for all three algorithms):
+Update schedule (the same for all three algorithms; Spinning Up's PyTorch convention for the warm-up):
 
-* the first ``start_steps`` environment steps use uniformly random actions and trigger no updates (this
-  "warm-up" fills the buffer with diverse data before any learning);
-* ``update_every=None`` (default, the seed's convention): when an episode ends (terminated, truncated by a
-  time limit, or cut at ``max_ep_len``), run one gradient update for every environment step taken since the
-  last block of updates;
-* ``update_every=N``: every N environment steps, run N updates.
+* the first ``start_steps`` environment steps use uniformly random actions (exploration before the policy
+  has learned anything);
+* no gradient update runs before ``update_after`` steps have been collected (default 1000), so that the
+  first minibatches are not drawn from a handful of transitions; after that there is one update for every
+  further environment step, *also* while the actions are still random (the default ``start_steps=10000``
+  is much longer than ``update_after=1000``). ``update_after=start_steps`` starts learning only when the
+  policy takes over, which is what spinup_lite did before it had ``update_after``;
+* ``update_every=None`` (default): when an episode ends (terminated, truncated by a time limit, or cut at
+  ``max_ep_len``), run one gradient update for every environment step counted since the last block of
+  updates (the grouping of Spinning Up's TensorFlow code, which updated at every episode end);
+* ``update_every=N``: every N counted environment steps, run N updates (Spinning Up's PyTorch code, N=50).
 
-Either way there is about one update per environment step after the warm-up; only the grouping differs.
+Either way there is one update per environment step after the first ``update_after``; only the grouping
+differs.
 """
 import contextlib
 import time
@@ -184,6 +190,73 @@ def polyak_update(params, targ_params, polyak):
         torch._foreach_lerp_(targ_params, params, 1 - polyak)
 
 
+class FusedAdam(torch.optim.Adam):
+    """``torch.optim.Adam(params, lr, fused=True)`` whose ``step()`` skips the per-parameter Python work.
+
+    Same maths and same ``state_dict`` as ``torch.optim.Adam`` with ``fused=True`` (a test checks that both
+    produce identical parameters), so checkpoints of one load into the other.
+
+    Why: fused Adam does the whole update of a tensor in one kernel (about 2.5x faster on CPU than the
+    default loop of element-wise operations), but ``Adam.step()`` first walks every parameter in Python to
+    collect its gradient and its state into lists. The off-policy algorithms take one or two optimizer
+    steps per environment step, and for their few mid-sized tensors that bookkeeping cost about as much as
+    the arithmetic. Here the lists of state tensors are built once, at the first step (the optimizer
+    updates them in place, so they stay valid until ``load_state_dict`` replaces them), and every later
+    step is two calls: count the step, then the fused kernel (see bench/README.md for what it saves).
+    Only the plain case takes this path (one parameter group, no amsgrad, no weight decay, no closure,
+    every parameter with a gradient); anything else goes through ``torch.optim.Adam.step``.
+    """
+
+    def __init__(self, params, lr=1e-3):
+        super().__init__(params, lr=lr, fused=True)
+        self._state_lists = None    # (exp_avgs, exp_avg_sqs, steps), in the order of the parameters
+
+    def load_state_dict(self, state_dict):
+        super().load_state_dict(state_dict)
+        self._state_lists = None    # the state tensors were replaced by the loaded ones
+
+    @torch.no_grad()
+    def step(self, closure=None):
+        group = self.param_groups[0]
+        params = group["params"]
+        grads = [p.grad for p in params]
+        plain = (closure is None and len(self.param_groups) == 1 and not group["amsgrad"]
+                 and not group["maximize"] and group["weight_decay"] == 0 and all(g is not None for g in grads))
+        if not plain or self._state_lists is None:
+            loss = super().step(closure)    # also creates the state at the first step
+            if plain:
+                self._state_lists = tuple([self.state[p][key] for p in params]
+                                          for key in ("exp_avg", "exp_avg_sq", "step"))
+            return loss
+        exp_avgs, exp_avg_sqs, steps = self._state_lists
+        beta1, beta2 = group["betas"]
+        torch._foreach_add_(steps, 1)
+        torch._fused_adam_(params, grads, exp_avgs, exp_avg_sqs, [], steps, amsgrad=False, lr=group["lr"],
+                           beta1=beta1, beta2=beta2, weight_decay=0.0, eps=group["eps"], maximize=False,
+                           grad_scale=None, found_inf=None)
+        return None
+
+
+def check_batch_shapes(data, **values):
+    """Raise :class:`UserError` unless every tensor in ``values`` holds one number per transition, ``[B]``.
+
+    The losses mix Q-values, targets and log-probabilities element-wise. A network that returns ``[B, 1]``
+    (forgetting to squeeze its single output) would silently broadcast against a ``[B]`` target into a
+    ``[B, B]`` matrix, and the loss would train on the wrong numbers without any error: the bug of
+    Spinning Up's exercise 2.2. Checking costs a few Python comparisons per update.
+
+    Args:
+        data (dict): the minibatch (its ``rew`` has the shape ``[B]`` every value must have).
+        **values: name -> tensor, named as in the loss, e.g. ``q=q, q_pi_targ=q_pi_targ``.
+    """
+    expected = data["rew"].shape
+    for name, value in values.items():
+        if value.shape != expected:
+            raise UserError("%s has shape %s but the loss needs %s, one value per transition of the batch; a "
+                            "network with one output must squeeze it (e.g. .squeeze(-1)), or [B, 1] against "
+                            "[B] broadcasts to [B, B]" % (name, list(value.shape), list(expected)))
+
+
 def _flushing_denormals():
     """True if this thread currently flushes denormal floats to zero.
 
@@ -233,7 +306,8 @@ def updates_due(episode_over, pending, update_every):
 
     Args:
         episode_over (bool): the step just taken ended an episode (terminated, truncated or cut).
-        pending (int): environment steps taken after the warm-up since the last block of updates.
+        pending (int): environment steps taken after the first ``update_after`` since the last block of
+            updates.
         update_every (int or None): None for "update at the end of each episode", N for "every N steps".
 
     Returns:
@@ -275,8 +349,8 @@ def run_test_episodes(test_env, get_action, num_episodes, max_ep_len, logger):
 
 
 def train_loop(env, test_env, logger, replay_buffer, get_action, update, checkpoint_items, log_keys, *,
-               steps_per_epoch, epochs, start_steps, batch_size, max_ep_len, num_test_episodes, update_every,
-               save_freq):
+               steps_per_epoch, epochs, start_steps, update_after, batch_size, max_ep_len, num_test_episodes,
+               update_every, save_freq):
     """Interact, update, test, log and save: the main loop of DDPG, TD3 and SAC.
 
     Args:
@@ -293,8 +367,8 @@ def train_loop(env, test_env, logger, replay_buffer, get_action, update, checkpo
         log_keys (dict): the algorithm's own diagnostics, key -> keyword arguments of
             ``logger.log_tabular`` (e.g. ``{'QVals': dict(with_min_and_max=True)}``), logged in this order
             after the shared ones.
-        steps_per_epoch, epochs, start_steps, batch_size, max_ep_len, num_test_episodes, update_every,
-        save_freq: as documented in the algorithms.
+        steps_per_epoch, epochs, start_steps, update_after, batch_size, max_ep_len, num_test_episodes,
+        update_every, save_freq: as documented in the algorithms (the schedule: see this module's docstring).
 
     Resuming: when the logger was made with ``resume=True`` the checkpoint restores the networks, optimizers,
     replay buffer, counters and all random number generators; the episode that was running at the end of the
@@ -308,6 +382,8 @@ def train_loop(env, test_env, logger, replay_buffer, get_action, update, checkpo
     """
     if update_every is not None and (int(update_every) != update_every or update_every < 1):
         raise UserError("update_every must be None or a positive integer, got %r" % (update_every,))
+    if int(update_after) != update_after or update_after < 0:
+        raise UserError("update_after must be a whole number >= 0, got %r" % (update_after,))
     if steps_per_epoch < 1 or epochs < 1:
         raise UserError("steps_per_epoch and epochs must be at least 1, got %r and %r" % (steps_per_epoch, epochs))
 
@@ -347,7 +423,9 @@ def train_loop(env, test_env, logger, replay_buffer, get_action, update, checkpo
                 logger.store(EpRet=ep_ret, EpLen=ep_len)
                 obs = None
 
-            if t > start_steps:
+            # Learning starts once update_after steps are in the buffer, whether or not the actions are still
+            # the random ones of the first start_steps steps.
+            if t > update_after:
                 pending += 1
             num_due = updates_due(episode_over, pending, update_every)
             if num_due:

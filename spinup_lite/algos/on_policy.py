@@ -29,16 +29,17 @@ def discount_cumsum(x, discount):
     """Discounted cumulative sums from each index to the end: ``y[t] = sum_k discount**k * x[t+k]``.
 
     Args:
-        x (np.ndarray): ``[T]`` values (rewards, or TD residuals).
+        x (array-like): ``[T]`` values (rewards, or TD residuals); integers are fine.
         discount (float): the factor applied per step into the future.
 
     Returns:
-        np.ndarray ``[T]`` of the same dtype.
+        np.ndarray ``[T]`` of floats: the dtype of ``x`` when that is a float type (float32 buffers stay
+        float32), float64 otherwise (integer rewards would be rounded down).
 
-    Example: ``discount_cumsum([1, 1, 1], 0.5) == [1.75, 1.5, 1.0]``.
+    Example: ``discount_cumsum([1, 1, 1], 0.5)`` is ``array([1.75, 1.5, 1.0])``.
     """
     x = np.asarray(x)
-    out = np.zeros_like(x)
+    out = np.zeros(x.shape, dtype=x.dtype if np.issubdtype(x.dtype, np.floating) else np.float64)
     running = 0.0
     for t in reversed(range(len(x))):  # y[t] = x[t] + discount * y[t+1]
         running = x[t] + discount * running
@@ -187,7 +188,8 @@ def collect_epoch(env, ac, buf, logger, max_ep_len):
         a = ac.act(obs_tensor)
         # The policy's Gaussian is unbounded: the buffer keeps the raw action (its log-probability is what
         # the update needs); only the environment sees it clipped to the action bounds.
-        next_obs, rew, terminated, truncated, _ = env.step(np.clip(a, low, high) if box_actions else a)
+        # (ndarray.clip rather than np.clip: the same result, with a third of np.clip's call overhead.)
+        next_obs, rew, terminated, truncated, _ = env.step(a.clip(low, high) if box_actions else a)
         buf.store(obs_array, a, rew)
         ep_ret += rew
         ep_len += 1

@@ -6,6 +6,7 @@ import pytest
 import torch
 
 from spinup_lite.algos.ddpg import core, ddpg
+from spinup_lite.utils.errors import UserError
 
 torch.set_num_threads(1)
 
@@ -55,13 +56,15 @@ def test_q_loss_uses_reward_gamma_done_and_the_target_networks():
     assert info["QVals"].tolist() == q
 
 
-def test_a_q_function_of_shape_batch_by_1_gives_a_different_loss():
-    """The bug of the seed's exercise 2.2: without the squeeze, [B, 1] - [B] broadcasts to [B, B]."""
+def test_a_q_function_of_shape_batch_by_1_is_refused():
+    """The bug of the seed's exercise 2.2: without the squeeze, [B, 1] - [B] would broadcast to [B, B]."""
     ac_targ = HandMadeActorCritic(target_pi, target_q)
-    good, _ = ddpg.compute_loss_q(HandMadeActorCritic(None, main_q), ac_targ, hand_made_batch(), GAMMA)
     bugged_q = HandMadeActorCritic(None, lambda obs, act: main_q(obs, act).unsqueeze(-1))
-    bugged, _ = ddpg.compute_loss_q(bugged_q, ac_targ, hand_made_batch(), GAMMA)
-    assert not torch.isclose(bugged, good)   # the hand-checked value above would fail with the bug
+    with pytest.raises(UserError, match=r"^q has shape \[3, 1\] but the loss needs \[3\]"):
+        ddpg.compute_loss_q(bugged_q, ac_targ, hand_made_batch(), GAMMA)
+    bugged_targ = HandMadeActorCritic(target_pi, lambda obs, act: target_q(obs, act).unsqueeze(-1))
+    with pytest.raises(UserError, match=r"^q_pi_targ has shape \[3, 1\]"):
+        ddpg.compute_loss_q(HandMadeActorCritic(None, main_q), bugged_targ, hand_made_batch(), GAMMA)
 
 
 def test_pi_loss_is_minus_mean_q_of_the_policy_action():

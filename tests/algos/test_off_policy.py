@@ -1,5 +1,7 @@
 """Tests of what DDPG, TD3 and SAC share: the replay buffer, the update schedule, the loop's bookkeeping,
 input checks, saving and resuming."""
+import importlib
+import io
 import os.path as osp
 
 import gymnasium as gym
@@ -115,7 +117,7 @@ class CountingEnv(gym.Env):
         return self._obs(), 1.0, terminated, False, {}
 
 
-def run_loop(tmp_path, env, update, steps=50, start_steps=10, update_every=None, max_ep_len=1000,
+def run_loop(tmp_path, env, update, steps=50, start_steps=10, update_after=10, update_every=None, max_ep_len=1000,
              replay_size=1000):
     """Run train_loop for one epoch on ``env`` with a zero policy and a fake ``update``."""
     logger = EpochLogger(output_dir=str(tmp_path / "run"))
@@ -123,28 +125,41 @@ def run_loop(tmp_path, env, update, steps=50, start_steps=10, update_every=None,
     env.reset(seed=0)
     off_policy.train_loop(env, CountingEnv(), logger, buf, lambda obs, det: np.zeros(1, dtype=np.float32),
                           update, checkpoint_items={}, log_keys={}, steps_per_epoch=steps, epochs=1,
-                          start_steps=start_steps, batch_size=4, max_ep_len=max_ep_len, num_test_episodes=1,
+                          start_steps=start_steps, update_after=update_after, batch_size=4,
+                          max_ep_len=max_ep_len, num_test_episodes=1,
                           update_every=update_every, save_freq=1)
     return buf, logger
 
 
-def test_default_schedule_updates_at_episode_ends_once_per_step_after_warmup(tmp_path):
+def test_default_schedule_updates_at_episode_ends_once_per_step_after_update_after(tmp_path):
     env = CountingEnv(terminate_after=(7,))
     when, timers = [], []
     run_loop(tmp_path, env, lambda batch, timer: (when.append(env.total_steps), timers.append(timer)),
-             steps=50, start_steps=10)
-    # Episodes end at steps 7, 14, ..., 49. Steps 1..10 are warm-up; the episode ending at 14 had 4 steps
-    # after the warm-up, each later one 7; step 50 is still pending when the run ends.
+             steps=50, start_steps=30, update_after=10)
+    # Episodes end at steps 7, 14, ..., 49. Steps 1..10 are collected before learning starts; the episode
+    # ending at 14 had 4 steps after them, each later one 7; step 50 is still pending when the run ends.
+    # Steps 1..30 take random actions, but updates run during them once update_after is passed (Spinning
+    # Up's PyTorch convention).
     expected = {14: 4, 21: 7, 28: 7, 35: 7, 42: 7, 49: 7}
     assert {t: when.count(t) for t in set(when)} == expected
+    assert sum(when.count(t) for t in (14, 21, 28)) == 18, "updates also run during the random start_steps"
     assert timers == list(range(len(when)))   # the timer counts updates over the whole run
+
+
+def test_update_after_equal_to_start_steps_learns_only_once_the_policy_acts(tmp_path):
+    env = CountingEnv(terminate_after=(7,))
+    when = []
+    run_loop(tmp_path, env, lambda batch, timer: when.append(env.total_steps), steps=50, start_steps=20,
+             update_after=20)
+    # Steps 21..49 are counted: 1 at the episode end at 21, then 7 at 28, ..., 49.
+    assert {t: when.count(t) for t in set(when)} == {21: 1, 28: 7, 35: 7, 42: 7, 49: 7}
 
 
 def test_update_every_schedule_runs_n_updates_every_n_steps(tmp_path):
     env = CountingEnv(terminate_after=(7,))
     when = []
     run_loop(tmp_path, env, lambda batch, timer: when.append(env.total_steps), steps=50, start_steps=10,
-             update_every=5)
+             update_after=10, update_every=5)
     assert {t: when.count(t) for t in set(when)} == {t: 5 for t in range(15, 51, 5)}
 
 
@@ -206,7 +221,8 @@ def test_terminated_truncated_and_max_ep_len_are_stored_correctly(tmp_path):
     # (Episode 0 is the seeding reset in run_loop; training starts with episode 1.)
     env = gym.wrappers.TimeLimit(CountingEnv(terminate_after=(3, None)), max_episode_steps=5)
     batches = []
-    buf, logger = run_loop(tmp_path, env, lambda batch, timer: batches.append(batch), steps=16, start_steps=0)
+    buf, logger = run_loop(tmp_path, env, lambda batch, timer: batches.append(batch), steps=16, start_steps=0,
+                           update_after=0)
     n = buf.size
     obs, obs2, done = buf.obs_buf[:n], buf.obs2_buf[:n], buf.done_buf[:n]
     np.testing.assert_array_equal(obs[:, 0], [1] * 5 + [2] * 3 + [3] * 5 + [4] * 3)
@@ -217,7 +233,8 @@ def test_terminated_truncated_and_max_ep_len_are_stored_correctly(tmp_path):
 
     # The max_ep_len cut is an episode end (updates happen) but not a terminal state either.
     env = CountingEnv(terminate_after=(None,))
-    buf, _ = run_loop(tmp_path, env, lambda batch, timer: None, steps=12, start_steps=0, max_ep_len=4)
+    buf, _ = run_loop(tmp_path, env, lambda batch, timer: None, steps=12, start_steps=0, update_after=0,
+                      max_ep_len=4)
     np.testing.assert_array_equal(buf.obs_buf[:12, 0], [1] * 4 + [2] * 4 + [3] * 4)
     assert buf.done_buf[:12].sum() == 0
 
@@ -252,17 +269,90 @@ def test_bad_update_every_is_a_user_error(tmp_path):
         run_loop(tmp_path, CountingEnv(), lambda batch, timer: None, update_every=0)
 
 
+def test_bad_update_after_is_a_user_error(tmp_path):
+    with pytest.raises(UserError, match="update_after"):
+        run_loop(tmp_path, CountingEnv(), lambda batch, timer: None, update_after=-1)
+
+
+def test_check_batch_shapes_refuses_a_critic_output_of_shape_batch_by_1():
+    data = dict(rew=torch.zeros(5))
+    off_policy.check_batch_shapes(data, q=torch.zeros(5), q_pi_targ=torch.zeros(5))   # fine
+    with pytest.raises(UserError, match=r"^q has shape \[5, 1\] but the loss needs \[5\]") as info:
+        off_policy.check_batch_shapes(data, q=torch.zeros(5, 1))
+    assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("algo", spinup_lite.OFF_POLICY)
+def test_a_critic_returning_batch_by_1_is_refused_by_the_losses(algo, tmp_path):
+    core = importlib.import_module("spinup_lite.algos.%s.core" % algo)
+
+    class UnsqueezedCritic(core.MLPActorCritic):
+        """The default actor-critic, except that its Q-functions keep their last dimension: [B, 1]."""
+
+        def __init__(self, observation_space, action_space, **kwargs):
+            super().__init__(observation_space, action_space, **kwargs)
+            for name in ("q", "q1", "q2"):
+                if hasattr(self, name):
+                    q = getattr(self, name)
+                    q.forward = lambda obs, act, q=q: q.q(torch.cat([obs, act], dim=-1))
+
+    with pytest.raises(UserError, match=r"has shape \[32, 1\] but the loss needs \[32\]"):
+        getattr(spinup_lite, algo)(pendulum, actor_critic=UnsqueezedCritic, epochs=1,
+                                   logger_kwargs=dict(output_dir=str(tmp_path)), **SMALL)
+
+
+def test_fused_adam_matches_torch_adam_exactly_and_keeps_its_state_dict():
+    torch.manual_seed(0)
+    nets = [torch.nn.Linear(4, 3) for _ in range(2)]
+    nets[1].load_state_dict(nets[0].state_dict())
+    reference = torch.optim.Adam(nets[0].parameters(), lr=0.01, fused=True)
+    fast = off_policy.FusedAdam(nets[1].parameters(), lr=0.01)
+    x = torch.randn(8, 4)
+    for step in range(5):
+        for net, opt in zip(nets, (reference, fast)):
+            opt.zero_grad()
+            (net(x) ** 2).sum().backward()
+            opt.step()
+        for p, q in zip(nets[0].parameters(), nets[1].parameters()):
+            assert torch.equal(p, q), "step %d" % step
+    # A state_dict round trip through a file (what resuming does) keeps it exact: the cached state lists
+    # are rebuilt from the loaded tensors.
+    saved = io.BytesIO()
+    torch.save(fast.state_dict(), saved)
+    saved.seek(0)
+    fast.load_state_dict(torch.load(saved, weights_only=True))
+    for net, opt in zip(nets, (reference, fast)):
+        opt.zero_grad()
+        (net(x) ** 2).sum().backward()
+        opt.step()
+    for p, q in zip(nets[0].parameters(), nets[1].parameters()):
+        assert torch.equal(p, q)
+    assert fast.state_dict()["state"][0]["step"].item() == 6
+
+
 # ----------------------------------------------------------------------------------------------------------
 # Saving, loading and resuming (small networks, a few hundred steps).
 # ----------------------------------------------------------------------------------------------------------
 
-SMALL = dict(ac_kwargs=dict(hidden_sizes=(16, 16)), steps_per_epoch=200, start_steps=100, batch_size=32,
-             num_test_episodes=1, max_ep_len=200)
+SMALL = dict(ac_kwargs=dict(hidden_sizes=(16, 16)), steps_per_epoch=200, start_steps=100, update_after=100,
+             batch_size=32, num_test_episodes=1, max_ep_len=200)
 EXTRA = dict(ddpg={}, td3={}, sac=dict(alpha="auto"))
 
 
 def pendulum():
     return gym.make("Pendulum-v1")
+
+
+@pytest.mark.parametrize("algo", spinup_lite.OFF_POLICY)
+def test_a_short_run_makes_one_update_per_step_after_update_after(algo, tmp_path):
+    # Pendulum's episodes last 200 steps: the only episode end is at step 200, where the 150 steps after
+    # update_after=50 give 150 updates; 100 of them come while actions are still random (start_steps=150).
+    run_dir = str(tmp_path / algo)
+    getattr(spinup_lite, algo)(pendulum, epochs=2, logger_kwargs=dict(output_dir=run_dir),
+                               **dict(SMALL, steps_per_epoch=100, start_steps=150, update_after=50),
+                               **EXTRA[algo])
+    checkpoint = logx.load_torch_file(osp.join(run_dir, "pyt_save", "checkpoint.pt"), "")
+    assert (int(checkpoint["t"]), int(checkpoint["num_updates"])) == (200, 150)
 
 
 @pytest.mark.parametrize("algo", spinup_lite.OFF_POLICY)

@@ -62,6 +62,16 @@ def test_discount_cumsum_by_hand():
     np.testing.assert_allclose(on_policy.discount_cumsum(np.array([1.0, 1.0]), 0.0), [1.0, 1.0])
 
 
+def test_discount_cumsum_of_integers_is_float():
+    """Integer rewards (a list or an int array) give the exact fractions, not numbers rounded down."""
+    for rewards in ([1, 1, 1], np.array([1, 1, 1], dtype=np.int64)):
+        out = on_policy.discount_cumsum(rewards, 0.5)
+        assert out.dtype == np.float64
+        np.testing.assert_array_equal(out, [1.75, 1.5, 1.0])  # the example of the docstring
+    # Float inputs keep their precision: the float32 buffers stay float32.
+    assert on_policy.discount_cumsum(np.ones(3, dtype=np.float32), 0.5).dtype == np.float32
+
+
 def fill_path(buf, rewards):
     for t, r in enumerate(rewards):
         buf.store(np.full(2, t, dtype=np.float32), np.zeros(1), r)

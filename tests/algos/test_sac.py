@@ -9,6 +9,7 @@ import pytest
 import torch
 
 from spinup_lite.algos.sac import core, sac
+from spinup_lite.utils.errors import UserError
 
 torch.set_num_threads(1)
 
@@ -70,14 +71,20 @@ def test_target_subtracts_alpha_times_log_pi_of_the_current_policy_at_s2():
     assert loss_t.item() == pytest.approx(loss.item(), rel=1e-6)
 
 
-def test_a_log_prob_of_shape_batch_by_1_gives_a_different_loss():
+def test_a_log_prob_or_q_of_shape_batch_by_1_is_refused():
+    # Unchecked, [B, 1] against [B] would broadcast to [B, B] and give a wrong loss without any error.
     def bugged_policy(obs):
         act, logp = fixed_policy(obs)
         return act, logp.unsqueeze(-1)
     ac = HandMadeActorCritic(bugged_policy, main_q1, main_q2)
-    loss, _ = sac.compute_loss_q(ac, HandMadeActorCritic(None, target_q1, target_q2), hand_made_batch(),
-                                 GAMMA, ALPHA)
-    assert loss.item() != pytest.approx(expected_q_loss(ALPHA), rel=1e-3)
+    with pytest.raises(UserError, match=r"^logp_act2 has shape \[3, 1\] but the loss needs \[3\]"):
+        sac.compute_loss_q(ac, HandMadeActorCritic(None, target_q1, target_q2), hand_made_batch(), GAMMA, ALPHA)
+    with pytest.raises(UserError, match=r"^logp has shape \[3, 1\]"):
+        sac.compute_loss_pi(ac, hand_made_batch(), ALPHA)
+    bugged_q2 = HandMadeActorCritic(fixed_policy, main_q1, lambda obs, act: main_q2(obs, act).unsqueeze(-1))
+    # (torch.min of [B] and [B, 1] has already broadcast to [B, B] here.)
+    with pytest.raises(UserError, match=r"^q_pi has shape \[3, 3\]"):
+        sac.compute_loss_pi(bugged_q2, hand_made_batch(), ALPHA)
 
 
 def test_pi_loss_is_alpha_log_pi_minus_min_q():

@@ -7,6 +7,7 @@ import pytest
 import torch
 
 from spinup_lite.algos.td3 import core, td3
+from spinup_lite.utils.errors import UserError
 
 torch.set_num_threads(1)
 
@@ -87,11 +88,12 @@ def test_target_action_noise_is_clipped_then_the_action_is_clipped_to_the_bounds
     assert (act[1::2] == 0.5).any() and (act[1::2] == -0.5).any(), "noise beyond 0.5 must be clipped"
 
 
-def test_a_q_function_of_shape_batch_by_1_gives_a_different_loss():
+def test_a_q_function_of_shape_batch_by_1_is_refused():
+    # Unchecked, [B, 1] - [B] would broadcast to [B, B] and give a wrong loss without any error.
     ac_targ = HandMadeActorCritic(zero_pi, target_q1, target_q2)
     bugged = HandMadeActorCritic(None, lambda o, a: main_q1(o, a).unsqueeze(-1), main_q2)
-    loss, _ = td3.compute_loss_q(bugged, ac_targ, hand_made_batch(), GAMMA, 0.0, 0.5, 1.0)
-    assert loss.item() != pytest.approx(expected_loss(0.0), rel=1e-3)
+    with pytest.raises(UserError, match=r"^q1 has shape \[3, 1\] but the loss needs \[3\]"):
+        td3.compute_loss_q(bugged, ac_targ, hand_made_batch(), GAMMA, 0.0, 0.5, 1.0)
 
 
 def test_pi_loss_follows_q1():

@@ -9,10 +9,10 @@ from copy import deepcopy
 
 import numpy as np
 import torch
-from torch.optim import Adam
 
 from spinup_lite.algos import off_policy
 from spinup_lite.algos.ddpg import core
+from spinup_lite.utils import checks
 from spinup_lite.utils.logx import EpochLogger
 
 
@@ -33,6 +33,7 @@ def compute_loss_q(ac, ac_targ, data, gamma):
     with torch.no_grad():
         q_pi_targ = ac_targ.q(data["obs2"], ac_targ.pi(data["obs2"]))
         backup = data["rew"] + gamma * (1 - data["done"]) * q_pi_targ
+    off_policy.check_batch_shapes(data, q=q, q_pi_targ=q_pi_targ)   # [B, 1] would broadcast to [B, B]
     loss_q = ((q - backup) ** 2).mean()
     return loss_q, dict(QVals=off_policy.diagnostic_array(q))
 
@@ -44,8 +45,8 @@ def compute_loss_pi(ac, data):
 
 def ddpg(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, steps_per_epoch=5000, epochs=100,
          replay_size=int(1e6), gamma=0.99, polyak=0.995, pi_lr=1e-3, q_lr=1e-3, batch_size=100,
-         start_steps=10000, act_noise=0.1, num_test_episodes=10, max_ep_len=1000, logger_kwargs=dict(),
-         save_freq=1, update_every=None):
+         start_steps=10000, update_after=1000, act_noise=0.1, num_test_episodes=10, max_ep_len=1000,
+         logger_kwargs=dict(), save_freq=1, update_every=None):
     """Deep Deterministic Policy Gradient (DDPG), for continuous (Box) action spaces.
 
     Args:
@@ -67,7 +68,10 @@ def ddpg(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, ste
         q_lr (float): learning rate of the Q-function's Adam optimizer.
         batch_size (int): transitions per gradient update.
         start_steps (int): the first ``start_steps`` steps take uniformly random actions (better exploration
-            at the start) and run no updates.
+            at the start).
+        update_after (int): environment steps collected before the first gradient update; from then on there
+            is one update per further step, also during the random ``start_steps`` (Spinning Up's PyTorch
+            convention). ``update_after=start_steps`` starts learning only when the policy takes over.
         act_noise (float): standard deviation of the Gaussian noise added to actions during training, in the
             action's own units (none at test time).
         num_test_episodes (int): episodes run with the noise-free policy at the end of each epoch.
@@ -76,8 +80,9 @@ def ddpg(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, ste
         logger_kwargs (dict): keyword arguments for :class:`~spinup_lite.utils.logx.EpochLogger`
             (``output_dir``, ``exp_name``, ``resume``).
         save_freq (int): save the model every ``save_freq`` epochs (and after the last one).
-        update_every (int or None): None (default) runs, at the end of each episode, one update per step of
-            that episode; N runs N updates every N environment steps.
+        update_every (int or None): None (default) runs, at the end of each episode, one update for every
+            step taken since the last updates (after the first ``update_after``); N runs N updates every N
+            such steps.
 
     Returns:
         the trained actor-critic (``nn.Module``).
@@ -86,6 +91,7 @@ def ddpg(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, ste
     (with min and max), LossPi, LossQ and Time. A checkpoint with the replay buffer is written after every
     epoch (see :func:`spinup_lite.algos.off_policy.train_loop` for what resuming restores).
     """
+    checks.check_arguments(ddpg, locals())  # bad values fail here, before anything is made
     off_policy.require_single_process("DDPG")
     logger = EpochLogger(**logger_kwargs)
     logger.save_config(locals())
@@ -109,10 +115,9 @@ def ddpg(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, ste
 
     replay_buffer = off_policy.ReplayBuffer(obs_dim, act_dim, replay_size)
 
-    # fused=True does the whole Adam step of a tensor in one kernel: same maths, about 2.5x faster on CPU
-    # than the default loop of element-wise operations (which took a third of an update's time).
-    pi_optimizer = Adam(ac.pi.parameters(), lr=pi_lr, fused=True)
-    q_optimizer = Adam(q_params, lr=q_lr, fused=True)
+    # Adam, computed by one fused kernel per step (same maths as torch.optim.Adam, faster; see FusedAdam).
+    pi_optimizer = off_policy.FusedAdam(ac.pi.parameters(), lr=pi_lr)
+    q_optimizer = off_policy.FusedAdam(q_params, lr=q_lr)
 
     logger.setup_pytorch_saver(ac, env.observation_space, env.action_space, ac_kwargs)
 
@@ -147,7 +152,7 @@ def ddpg(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, ste
         checkpoint_items=dict(ac=ac, ac_targ=ac_targ, pi_optimizer=pi_optimizer, q_optimizer=q_optimizer),
         log_keys=dict(QVals=dict(with_min_and_max=True), LossPi=dict(average_only=True),
                       LossQ=dict(average_only=True)),
-        steps_per_epoch=steps_per_epoch, epochs=epochs, start_steps=start_steps, batch_size=batch_size,
-        max_ep_len=max_ep_len, num_test_episodes=num_test_episodes, update_every=update_every,
-        save_freq=save_freq)
+        steps_per_epoch=steps_per_epoch, epochs=epochs, start_steps=start_steps, update_after=update_after,
+        batch_size=batch_size, max_ep_len=max_ep_len, num_test_episodes=num_test_episodes,
+        update_every=update_every, save_freq=save_freq)
     return ac

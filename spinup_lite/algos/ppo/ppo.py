@@ -9,7 +9,7 @@ from torch.optim import Adam
 
 from spinup_lite.algos import on_policy
 from spinup_lite.algos.ppo import core
-from spinup_lite.utils import parallel
+from spinup_lite.utils import checks, parallel
 from spinup_lite.utils.logx import EpochLogger
 
 
@@ -57,6 +57,7 @@ def ppo(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, step
     TotalEnvInteracts, LossPi, LossV, DeltaLossPi, DeltaLossV, Entropy, KL, ClipFrac (fraction of samples
     whose ratio was clipped), StopIter (policy gradient steps actually taken), Time (seconds).
     """
+    checks.check_arguments(ppo, locals())  # bad values fail here, before anything is made
     # Join the process group (if any) first: everything below may talk to the other processes.
     parallel.setup_pytorch_for_parallel()
 

@@ -14,10 +14,10 @@ from copy import deepcopy
 
 import numpy as np
 import torch
-from torch.optim import Adam
 
 from spinup_lite.algos import off_policy
 from spinup_lite.algos.sac import core
+from spinup_lite.utils import checks
 from spinup_lite.utils.errors import UserError
 from spinup_lite.utils.logx import EpochLogger
 
@@ -44,6 +44,8 @@ def compute_loss_q(ac, ac_targ, data, gamma, alpha):
         act2, logp_act2 = ac.pi(data["obs2"])
         q_pi_targ = torch.min(ac_targ.q1(data["obs2"], act2), ac_targ.q2(data["obs2"], act2))
         backup = data["rew"] + gamma * (1 - data["done"]) * (q_pi_targ - alpha * logp_act2)
+    # Every term is one number per transition; [B, 1] anywhere would broadcast to [B, B].
+    off_policy.check_batch_shapes(data, q1=q1, q2=q2, q_pi_targ=q_pi_targ, logp_act2=logp_act2)
     loss_q = ((q1 - backup) ** 2).mean() + ((q2 - backup) ** 2).mean()
     return loss_q, dict(Q1Vals=off_policy.diagnostic_array(q1), Q2Vals=off_policy.diagnostic_array(q2))
 
@@ -57,12 +59,14 @@ def compute_loss_pi(ac, data, alpha):
     """
     act, logp = ac.pi(data["obs"])
     q_pi = torch.min(ac.q1(data["obs"], act), ac.q2(data["obs"], act))
+    off_policy.check_batch_shapes(data, logp=logp, q_pi=q_pi)   # [B, 1] against [B] would broadcast to [B, B]
     return (alpha * logp - q_pi).mean(), logp
 
 
 def sac(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, steps_per_epoch=5000, epochs=100,
         replay_size=int(1e6), gamma=0.99, polyak=0.995, lr=1e-3, alpha=0.2, batch_size=100, start_steps=10000,
-        num_test_episodes=10, max_ep_len=1000, logger_kwargs=dict(), save_freq=1, update_every=None):
+        update_after=1000, num_test_episodes=10, max_ep_len=1000, logger_kwargs=dict(), save_freq=1,
+        update_every=None):
     """Soft Actor-Critic (SAC), for continuous (Box) action spaces.
 
     Args:
@@ -86,16 +90,20 @@ def sac(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, step
             approaches the target ``-act_dim``; it is then logged as Alpha.
         batch_size (int): transitions per gradient update.
         start_steps (int): the first ``start_steps`` steps take uniformly random actions (better exploration
-            at the start) and run no updates.
-        num_test_episodes (int): episodes run with the deterministic policy (the mean action) at the end of
-            each epoch.
+            at the start).
+        update_after (int): environment steps collected before the first gradient update; from then on there
+            is one update per further step, also during the random ``start_steps`` (Spinning Up's PyTorch
+            convention). ``update_after=start_steps`` starts learning only when the policy takes over.
+        num_test_episodes (int): episodes run with the deterministic policy at the end of each epoch: the
+            squashed, scaled mean ``limit * tanh(mu(s))``, not a sample.
         max_ep_len (int): episodes are cut after this many steps (treated as a time limit, not a terminal
             state).
         logger_kwargs (dict): keyword arguments for :class:`~spinup_lite.utils.logx.EpochLogger`
             (``output_dir``, ``exp_name``, ``resume``).
         save_freq (int): save the model every ``save_freq`` epochs (and after the last one).
-        update_every (int or None): None (default) runs, at the end of each episode, one update per step of
-            that episode; N runs N updates every N environment steps.
+        update_every (int or None): None (default) runs, at the end of each episode, one update for every
+            step taken since the last updates (after the first ``update_after``); N runs N updates every N
+            such steps.
 
     Returns:
         the trained actor-critic (``nn.Module``).
@@ -105,6 +113,7 @@ def sac(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, step
     A checkpoint with the replay buffer is written after every epoch (see
     :func:`spinup_lite.algos.off_policy.train_loop` for what resuming restores).
     """
+    checks.check_arguments(sac, locals())  # bad values fail here, before anything is made
     off_policy.require_single_process("SAC")
     auto_alpha = isinstance(alpha, str) and alpha == "auto"
     if not auto_alpha and (isinstance(alpha, (bool, str)) or not isinstance(alpha, (int, float)) or alpha < 0):
@@ -131,10 +140,9 @@ def sac(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, step
 
     replay_buffer = off_policy.ReplayBuffer(obs_dim, act_dim, replay_size)
 
-    # fused=True does the whole Adam step of a tensor in one kernel: same maths, about 2.5x faster on CPU
-    # than the default loop of element-wise operations (which took a third of an update's time).
-    pi_optimizer = Adam(ac.pi.parameters(), lr=lr, fused=True)
-    q_optimizer = Adam(q_params, lr=lr, fused=True)
+    # Adam, computed by one fused kernel per step (same maths as torch.optim.Adam, faster; see FusedAdam).
+    pi_optimizer = off_policy.FusedAdam(ac.pi.parameters(), lr=lr)
+    q_optimizer = off_policy.FusedAdam(q_params, lr=lr)
     checkpoint_items = dict(ac=ac, ac_targ=ac_targ, pi_optimizer=pi_optimizer, q_optimizer=q_optimizer)
     log_keys = dict(Q1Vals=dict(with_min_and_max=True), Q2Vals=dict(with_min_and_max=True),
                     LogPi=dict(with_min_and_max=True), LossPi=dict(average_only=True),
@@ -144,7 +152,7 @@ def sac(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, step
         # Learn log(alpha) rather than alpha, so alpha stays positive without constraints.
         target_entropy = -float(act_dim)
         log_alpha = torch.zeros((), requires_grad=True)
-        alpha_optimizer = Adam([log_alpha], lr=lr)
+        alpha_optimizer = off_policy.FusedAdam([log_alpha], lr=lr)
         checkpoint_items.update(log_alpha=log_alpha, alpha_optimizer=alpha_optimizer)
         log_keys["Alpha"] = dict(average_only=True)
 
@@ -186,7 +194,7 @@ def sac(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, step
 
     off_policy.train_loop(
         env, test_env, logger, replay_buffer, get_action, update, checkpoint_items, log_keys,
-        steps_per_epoch=steps_per_epoch, epochs=epochs, start_steps=start_steps, batch_size=batch_size,
-        max_ep_len=max_ep_len, num_test_episodes=num_test_episodes, update_every=update_every,
-        save_freq=save_freq)
+        steps_per_epoch=steps_per_epoch, epochs=epochs, start_steps=start_steps, update_after=update_after,
+        batch_size=batch_size, max_ep_len=max_ep_len, num_test_episodes=num_test_episodes,
+        update_every=update_every, save_freq=save_freq)
     return ac

@@ -14,10 +14,10 @@ from copy import deepcopy
 
 import numpy as np
 import torch
-from torch.optim import Adam
 
 from spinup_lite.algos import off_policy
 from spinup_lite.algos.td3 import core
+from spinup_lite.utils import checks
 from spinup_lite.utils.logx import EpochLogger
 
 
@@ -60,6 +60,7 @@ def compute_loss_q(ac, ac_targ, data, gamma, target_noise, noise_clip, act_limit
         act2 = target_policy_action(ac_targ.pi, data["obs2"], target_noise, noise_clip, act_limit)
         q_pi_targ = torch.min(ac_targ.q1(data["obs2"], act2), ac_targ.q2(data["obs2"], act2))
         backup = data["rew"] + gamma * (1 - data["done"]) * q_pi_targ
+    off_policy.check_batch_shapes(data, q1=q1, q2=q2, q_pi_targ=q_pi_targ)   # [B, 1] would broadcast to [B, B]
     loss_q = ((q1 - backup) ** 2).mean() + ((q2 - backup) ** 2).mean()
     return loss_q, dict(Q1Vals=off_policy.diagnostic_array(q1), Q2Vals=off_policy.diagnostic_array(q2))
 
@@ -71,7 +72,7 @@ def compute_loss_pi(ac, data):
 
 def td3(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, steps_per_epoch=5000, epochs=100,
         replay_size=int(1e6), gamma=0.99, polyak=0.995, pi_lr=1e-3, q_lr=1e-3, batch_size=100,
-        start_steps=10000, act_noise=0.1, target_noise=0.2, noise_clip=0.5, policy_delay=2,
+        start_steps=10000, update_after=1000, act_noise=0.1, target_noise=0.2, noise_clip=0.5, policy_delay=2,
         num_test_episodes=10, max_ep_len=1000, logger_kwargs=dict(), save_freq=1, update_every=None):
     """Twin Delayed Deep Deterministic Policy Gradient (TD3), for continuous (Box) action spaces.
 
@@ -94,7 +95,10 @@ def td3(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, step
         q_lr (float): learning rate of the Adam optimizer shared by both Q-functions.
         batch_size (int): transitions per gradient update.
         start_steps (int): the first ``start_steps`` steps take uniformly random actions (better exploration
-            at the start) and run no updates.
+            at the start).
+        update_after (int): environment steps collected before the first gradient update; from then on there
+            is one update per further step, also during the random ``start_steps`` (Spinning Up's PyTorch
+            convention). ``update_after=start_steps`` starts learning only when the policy takes over.
         act_noise (float): standard deviation of the Gaussian exploration noise added to actions during
             training, in the action's own units (none at test time).
         target_noise (float): standard deviation of the smoothing noise added to the target policy's action.
@@ -107,8 +111,9 @@ def td3(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, step
         logger_kwargs (dict): keyword arguments for :class:`~spinup_lite.utils.logx.EpochLogger`
             (``output_dir``, ``exp_name``, ``resume``).
         save_freq (int): save the model every ``save_freq`` epochs (and after the last one).
-        update_every (int or None): None (default) runs, at the end of each episode, one update per step of
-            that episode; N runs N updates every N environment steps.
+        update_every (int or None): None (default) runs, at the end of each episode, one update for every
+            step taken since the last updates (after the first ``update_after``); N runs N updates every N
+            such steps.
 
     Returns:
         the trained actor-critic (``nn.Module``).
@@ -117,6 +122,7 @@ def td3(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, step
     Q1Vals, Q2Vals (with min and max), LossPi, LossQ and Time. A checkpoint with the replay buffer is written
     after every epoch (see :func:`spinup_lite.algos.off_policy.train_loop` for what resuming restores).
     """
+    checks.check_arguments(td3, locals())  # bad values fail here, before anything is made
     off_policy.require_single_process("TD3")
     logger = EpochLogger(**logger_kwargs)
     logger.save_config(locals())
@@ -141,10 +147,9 @@ def td3(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, step
 
     replay_buffer = off_policy.ReplayBuffer(obs_dim, act_dim, replay_size)
 
-    # fused=True does the whole Adam step of a tensor in one kernel: same maths, about 2.5x faster on CPU
-    # than the default loop of element-wise operations (which took a third of an update's time).
-    pi_optimizer = Adam(ac.pi.parameters(), lr=pi_lr, fused=True)
-    q_optimizer = Adam(q_params, lr=q_lr, fused=True)
+    # Adam, computed by one fused kernel per step (same maths as torch.optim.Adam, faster; see FusedAdam).
+    pi_optimizer = off_policy.FusedAdam(ac.pi.parameters(), lr=pi_lr)
+    q_optimizer = off_policy.FusedAdam(q_params, lr=q_lr)
 
     logger.setup_pytorch_saver(ac, env.observation_space, env.action_space, ac_kwargs)
 
@@ -180,7 +185,7 @@ def td3(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, step
         checkpoint_items=dict(ac=ac, ac_targ=ac_targ, pi_optimizer=pi_optimizer, q_optimizer=q_optimizer),
         log_keys=dict(Q1Vals=dict(with_min_and_max=True), Q2Vals=dict(with_min_and_max=True),
                       LossPi=dict(average_only=True), LossQ=dict(average_only=True)),
-        steps_per_epoch=steps_per_epoch, epochs=epochs, start_steps=start_steps, batch_size=batch_size,
-        max_ep_len=max_ep_len, num_test_episodes=num_test_episodes, update_every=update_every,
-        save_freq=save_freq)
+        steps_per_epoch=steps_per_epoch, epochs=epochs, start_steps=start_steps, update_after=update_after,
+        batch_size=batch_size, max_ep_len=max_ep_len, num_test_episodes=num_test_episodes,
+        update_every=update_every, save_freq=save_freq)
     return ac

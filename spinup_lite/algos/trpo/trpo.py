@@ -18,7 +18,7 @@ from torch.optim import Adam
 
 from spinup_lite.algos import on_policy
 from spinup_lite.algos.trpo import core
-from spinup_lite.utils import parallel
+from spinup_lite.utils import checks, parallel
 from spinup_lite.utils.errors import UserError
 from spinup_lite.utils.logx import EpochLogger
 
@@ -122,6 +122,7 @@ def trpo(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, ste
     taken), BacktrackIters (TRPO only: the index of the accepted step size, ``backtrack_iters`` when none
     was accepted and the policy was left unchanged), Time (seconds).
     """
+    checks.check_arguments(trpo, locals())  # bad values fail here, before anything is made
     if algo not in ("trpo", "npg"):
         raise UserError("algo must be 'trpo' or 'npg', got %r" % (algo,))
 

@@ -24,6 +24,19 @@ from gymnasium import spaces
 from spinup_lite.utils.errors import UserError
 
 
+def affine(layer, x):
+    """``layer(x)`` for an ``nn.Linear``: ``x W^T + b``, one kernel for one vector as for a batch.
+
+    Why not just ``F.linear``: for a single observation ``[n_in]`` (the rollout's case, once per environment
+    step) it runs a matrix-vector product and then a separate addition, while ``torch.addmv`` does
+    ``b + W x`` in one call. With the per-call cost of a PyTorch operation (a few microseconds) larger than
+    the arithmetic of a 64x64 layer, that is measurable (``bench/bench_rollout.py``).
+    """
+    if x.dim() == 1:
+        return torch.addmv(layer.bias, layer.weight, x)
+    return F.linear(x, layer.weight, layer.bias)
+
+
 class MLP(nn.Module):
     """A fully connected network ``sizes[0] -> sizes[1] -> ... -> sizes[-1]``.
 
@@ -47,8 +60,8 @@ class MLP(nn.Module):
         *hidden, last = self.layers
         activation = self.activation.forward
         for layer in hidden:
-            x = activation(F.linear(x, layer.weight, layer.bias))
-        return F.linear(x, last.weight, last.bias)
+            x = activation(affine(layer, x))
+        return affine(last, x)
 
 
 def check_spaces(observation_space, action_space):
@@ -156,9 +169,10 @@ class MLPGaussianActor(Actor):
         return Independent(per_dimension, 1, validate_args=False)
 
     def sample(self, obs):
-        # mean + std * standard normal noise: a draw from the same Gaussian, without the distribution object.
+        # mean + std * standard normal noise: a draw from the same Gaussian, without the distribution object;
+        # addcmul does the multiply-add in one operation.
         mu = self.mu_net(obs)
-        return mu + torch.exp(self.log_std) * torch.randn_like(mu)
+        return torch.addcmul(mu, torch.exp(self.log_std), torch.randn_like(mu))
 
     def mode(self, obs):
         """The mean action, ``[B, act_dim]`` or ``[act_dim]``."""

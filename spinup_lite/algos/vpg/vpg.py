@@ -8,7 +8,7 @@ from torch.optim import Adam
 
 from spinup_lite.algos import on_policy
 from spinup_lite.algos.vpg import core
-from spinup_lite.utils import parallel
+from spinup_lite.utils import checks, parallel
 from spinup_lite.utils.logx import EpochLogger
 
 
@@ -48,6 +48,7 @@ def vpg(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, step
     Logged per epoch: Epoch, EpRet (average, std, max, min), EpLen, VVals (average, std, max, min),
     TotalEnvInteracts, LossPi, LossV, DeltaLossPi, DeltaLossV, Entropy, KL, Time (seconds).
     """
+    checks.check_arguments(vpg, locals())  # bad values fail here, before anything is made
     # Join the process group (if any) first: everything below may talk to the other processes.
     parallel.setup_pytorch_for_parallel()
 
