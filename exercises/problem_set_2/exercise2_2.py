@@ -79,7 +79,17 @@ def run_experiment(setting="small", data_dir=None, seeds=SEEDS):
         grid.add("epochs", epochs)
         grid.add("steps_per_epoch", steps)
         grid.add("start_steps", start_steps)
-        grid.run(ddpg, data_dir=data_dir)
+        # spinup_lite's DDPG refuses a [B, 1] Q-value in its loss, which would stop the bugged run at its
+        # first update. Switch that guard off here, so the bug does what it did in Spinning Up: nothing loud.
+        guard = os.environ.get("SPINUP_LITE_SHAPE_CHECKS")
+        os.environ["SPINUP_LITE_SHAPE_CHECKS"] = "0" if label == "bugged" else "1"
+        try:
+            grid.run(ddpg, data_dir=data_dir)
+        finally:
+            if guard is None:
+                os.environ.pop("SPINUP_LITE_SHAPE_CHECKS")
+            else:
+                os.environ["SPINUP_LITE_SHAPE_CHECKS"] = guard
 
 
 def plot(data_dir, save=None):

@@ -29,6 +29,8 @@ differs.
 import contextlib
 import time
 
+import os
+
 import numpy as np
 import torch
 from gymnasium import spaces
@@ -248,7 +250,12 @@ def check_batch_shapes(data, **values):
     Args:
         data (dict): the minibatch (its ``rew`` has the shape ``[B]`` every value must have).
         **values: name -> tensor, named as in the loss, e.g. ``q=q, q_pi_targ=q_pi_targ``.
+
+    ``SPINUP_LITE_SHAPE_CHECKS=0`` in the environment turns the check off (exercise 2.2 does, to reproduce
+    the silent bug); nothing else should.
     """
+    if os.environ.get("SPINUP_LITE_SHAPE_CHECKS", "1") == "0":
+        return  # exercise 2.2 switches the guard off to show what the bug does when nothing catches it
     expected = data["rew"].shape
     for name, value in values.items():
         if value.shape != expected:

@@ -18,9 +18,22 @@ import exercise2_2  # noqa: E402
 
 from spinup_lite.algos.ddpg import core as ddpg_core  # noqa: E402
 from spinup_lite.algos.ddpg.ddpg import compute_loss_q  # noqa: E402
+from spinup_lite.utils.errors import UserError  # noqa: E402
 
 
-def test_bugged_actor_critic_returns_column_q_values_and_a_different_loss():
+def test_bugged_actor_critic_is_refused_by_the_shape_check(monkeypatch):
+    monkeypatch.delenv("SPINUP_LITE_SHAPE_CHECKS", raising=False)
+    env = gym.make("Pendulum-v1")
+    bugged = exercise2_2.BuggedActorCritic(env.observation_space, env.action_space, hidden_sizes=(16, 16))
+    batch = 4
+    data = dict(obs=torch.zeros(batch, 3), act=torch.zeros(batch, 1), rew=torch.zeros(batch),
+                obs2=torch.zeros(batch, 3), done=torch.zeros(batch))
+    with pytest.raises(UserError, match=r"shape \[4, 1\]"):
+        compute_loss_q(bugged, copy.deepcopy(bugged), data, 0.99)
+
+
+def test_bugged_actor_critic_returns_column_q_values_and_a_different_loss(monkeypatch):
+    monkeypatch.setenv("SPINUP_LITE_SHAPE_CHECKS", "0")  # what exercise2_2.run_experiment does for it
     env = gym.make("Pendulum-v1")
     torch.manual_seed(0)
     bugged = exercise2_2.BuggedActorCritic(env.observation_space, env.action_space, hidden_sizes=(16, 16))
