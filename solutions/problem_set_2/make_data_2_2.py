@@ -4,8 +4,8 @@
 
 Runs ``exercises/problem_set_2/exercise2_2.py``'s CPU-sized experiment: DDPG on Pendulum-v1 with the correct
 and the bugged actor-critic, seeds 0, 10 and 20, hidden sizes (128, 128), 8 epochs of 2000 steps (the first
-2000 random), six runs in all (under a minute per run on a free two-core CPU; 35 minutes for all six on
-a heavily shared one). Then it keeps only each run's
+2000 random, updates from step 1000), six runs in all (3 min 13 s for all six, one torch thread, on a
+two-core machine). Then it keeps only each run's
 ``progress.txt`` and ``config.json`` and writes the figure to ``book/data/ex2_2/ex2_2.png``.
 """
 import os
