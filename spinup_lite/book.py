@@ -26,6 +26,7 @@ import json
 import os
 import shutil
 import sys
+import tempfile
 from pathlib import Path
 from typing import Callable
 
@@ -182,15 +183,19 @@ def record_gif(run_dir: Path | str, max_ep_len: int = 200, seed: int = 0, determ
 
     run_dir = Path(run_dir)
     gif, summary = run_dir / file_name, run_dir / (file_name + ".json")
-    if not (gif.is_file() and summary.is_file()):
-        with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
-            prepare_mujoco_offscreen(read_env_description(str(run_dir))["id"])
-            env, get_action = load_policy(str(run_dir), deterministic=deterministic, render_mode="rgb_array")
-            returns, lengths = run_policy(env, get_action, max_ep_len=max_ep_len, num_episodes=1,
-                                          render=False, video=str(gif), seed=seed,
-                                          output_dir=str(run_dir / "gif_test"))
-        env.close()
-        summary.write_text(json.dumps({"return": float(returns[0]), "length": int(lengths[0])}))
+    # Like train_once: two pages (en and zh) asking at once record the episode once, the second waits.
+    with open(run_dir.parent / f".{run_dir.name}.{file_name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not (gif.is_file() and summary.is_file()):
+            with tempfile.TemporaryDirectory() as test_dir, contextlib.redirect_stdout(io.StringIO()), \
+                    contextlib.redirect_stderr(io.StringIO()):
+                prepare_mujoco_offscreen(read_env_description(str(run_dir))["id"])
+                env, get_action = load_policy(str(run_dir), deterministic=deterministic,
+                                              render_mode="rgb_array")
+                returns, lengths = run_policy(env, get_action, max_ep_len=max_ep_len, num_episodes=1,
+                                              render=False, video=str(gif), seed=seed, output_dir=test_dir)
+                env.close()
+            summary.write_text(json.dumps({"return": float(returns[0]), "length": int(lengths[0])}))
     episode = json.loads(summary.read_text())
     return Image(filename=str(gif)), episode["return"], episode["length"]
 
