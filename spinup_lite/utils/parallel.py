@@ -107,6 +107,18 @@ def setup_pytorch_for_parallel():
         torch.set_num_threads(max(1, (os.cpu_count() or 1) // num_procs()))
 
 
+def leave_group():
+    """Leave the process group once this process's share of the work is done (no-op for one process).
+
+    Every on-policy training function calls it before returning. A process that exits while gloo's threads
+    are still running now and then aborts after its work is done ("terminate called without an active
+    exception", exit status 250), which would make a finished parallel run look failed. Not called on the
+    way out of an error, so a failing rank still fails the whole group as before.
+    """
+    if dist.is_initialized():
+        dist.destroy_process_group()
+
+
 def _allreduce(x, op):
     """All-reduce a number or array over processes; returns the same kind (scalar stays scalar)."""
     scalar = np.isscalar(x)

@@ -42,6 +42,7 @@ WORKER = textwrap.dedent("""
                grad=net.weight.grad.tolist(), avg=parallel.avg(float(rank)), stats=stats)
     with open(sys.argv[1] + "/rank%d.json" % rank, "w") as f:
         json.dump(out, f)
+    parallel.leave_group()
 """)
 
 

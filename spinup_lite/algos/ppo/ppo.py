@@ -141,4 +141,5 @@ def ppo(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, step
         logger.save_checkpoint(dict(epoch=epoch, elapsed_time=clock.elapsed(), ac=ac.state_dict(),
                                     pi_optimizer=pi_optimizer.state_dict(),
                                     vf_optimizer=vf_optimizer.state_dict()), env=env)
+    parallel.leave_group()
     return ac

@@ -226,4 +226,5 @@ def trpo(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, ste
                             extra_keys=("BacktrackIters",) if algo == "trpo" else ())
         logger.save_checkpoint(dict(epoch=epoch, elapsed_time=clock.elapsed(), ac=ac.state_dict(),
                                     vf_optimizer=vf_optimizer.state_dict()), env=env)
+    parallel.leave_group()
     return ac
