@@ -173,6 +173,27 @@ def train_once(name: str, train: Callable, env_id: str, quiet: bool = False, **k
     return run_dir
 
 
+# The icons of matplotlib's animation player (to_jshtml) come from Font Awesome on a CDN, which the
+# course's offline site must not load: the same buttons as plain Unicode symbols.
+_PLAYER_ICONS = {"fa fa-minus": "\u2212", "fa fa-fast-backward": "\u23ee", "fa fa-step-backward": "\u23f4",
+                 "fa fa-play fa-flip-horizontal": "\u25c0", "fa fa-pause": "\u23f8", "fa fa-play": "\u25b6",
+                 "fa fa-step-forward": "\u23f5", "fa fa-fast-forward": "\u23ed", "fa fa-plus": "+"}
+
+
+def offline_player(animation, **kwargs) -> str:
+    """``animation.to_jshtml(**kwargs)`` without the stylesheet it fetches from a CDN: the frames, the slider
+    and the buttons work in a browser with no network and no kernel (the static site)."""
+    import re
+
+    html = animation.to_jshtml(**kwargs)
+    html = re.sub(r'<link rel="stylesheet"\s+href="https?://[^"]*font-awesome[^"]*">', "", html)
+    for icon, symbol in _PLAYER_ICONS.items():
+        html = html.replace(f'<i class="{icon}"></i>', symbol)
+    if "://" in re.sub(r"data:[^\"']*", "", html).split("<script", 1)[0]:
+        raise RuntimeError("the animation player still links to another host")
+    return html
+
+
 def record_gif(run_dir: Path | str, max_ep_len: int = 200, seed: int = 0, deterministic: bool = True,
                file_name: str = "agent.gif"):
     """Record one episode of the policy saved in ``run_dir`` as ``run_dir/file_name`` (kept, like the

@@ -78,3 +78,19 @@ def test_book_data_finds_committed_data_from_a_page_folder(monkeypatch):
     assert book.book_data("ex2_1").is_dir()
     with pytest.raises(FileNotFoundError, match="book/data/no_such_data"):
         book.book_data("no_such_data")
+
+
+def test_offline_player_loads_nothing_from_another_host():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.animation import FuncAnimation
+
+    fig, ax = plt.subplots()
+    animation = FuncAnimation(fig, lambda frame: ax.plot([0, frame]), frames=[1, 2])
+    html = book.offline_player(animation, default_mode="once")
+    plt.close(fig)
+    assert "font-awesome" in animation.to_jshtml(), "matplotlib's player no longer uses the CDN icons"
+    assert "://" not in html.split("<img", 1)[0] and "font-awesome" not in html
+    assert "\u25b6" in html and 'class="fa' not in html  # the play button as a Unicode symbol
