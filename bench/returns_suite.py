@@ -21,8 +21,10 @@ deterministic test episodes every 10,000 steps (``steps_per_epoch=10000, num_tes
 The runs go through :func:`spinup_lite.utils.run_utils.run_grids` (two ExperimentGrids, one per family of
 algorithms), incrementally: stop the command at any point and run it again to carry on. Finished runs are
 skipped, interrupted runs continue from their last checkpoint (as ``python -m spinup_lite.run --resume``
-does), and runs that another process is training are left alone. Results go to ``data/bench/<budget>/``
-(``ALGO_ENV/ALGO_ENV_sSEED/``), in the usual run folders. Each training process uses one torch thread
+does), and runs that another process is training are left alone. Results go to ``book/data/bench/course/``
+for the course budget (git keeps each run's progress.txt and config.json, so the book plots them and a fresh
+clone skips the finished runs) and to ``data/bench/<budget>/`` for the others, in the usual run folders
+(``ALGO_ENV/ALGO_ENV_sSEED/``). Each training process uses one torch thread
 unless ``OMP_NUM_THREADS`` says otherwise.
 """
 import argparse
@@ -59,12 +61,20 @@ class Budget:
         envs (tuple): the tasks run when ``--envs`` is not given.
         overrides (dict): family -> arguments that replace the benchmark's settings (the smoke budget's
             short epochs).
+        committed (bool): whether the results belong in the repository (see :meth:`data_dir`).
         help (str): one line for ``--help``.
     """
 
-    def __init__(self, steps, seeds, help, envs=ENVS, overrides=None):
+    def __init__(self, steps, seeds, help, envs=ENVS, overrides=None, committed=False):
         self.steps, self.seeds, self.envs, self.help = steps, seeds, envs, help
         self.overrides = overrides or {}
+        self.committed = committed
+
+    def data_dir(self, name):
+        """Where the runs of the budget called ``name`` go by default: the course budget's results are part of
+        the book (``book/data/bench/course``, where git keeps only progress.txt and config.json of each run,
+        so a fresh clone skips the finished runs); the others go to ``data/bench/NAME``."""
+        return osp.join(REPO, "book", "data", "bench", name) if self.committed else osp.join(REPO, "data", "bench", name)
 
     def settings(self, family):
         """The arguments of every run of ``family`` at this budget, ``epochs`` included."""
@@ -77,7 +87,8 @@ THREE_SEEDS, TEN_SEEDS = (0, 10, 20), tuple(range(0, 100, 10))
 BUDGETS = {
     "course": Budget(steps={ON_POLICY: 500_000, OFF_POLICY: 100_000},
                      seeds={ON_POLICY: THREE_SEEDS, OFF_POLICY: THREE_SEEDS},
-                     help="500k steps on-policy, 100k off-policy, 3 seeds each (its cost: bench/README.md)"),
+                     help="500k steps on-policy, 100k off-policy, 3 seeds each (its cost: bench/README.md)",
+                     committed=True),
     "full": Budget(steps={ON_POLICY: 3_000_000, OFF_POLICY: 3_000_000},
                    seeds={ON_POLICY: THREE_SEEDS, OFF_POLICY: TEN_SEEDS},
                    help="Spinning Up's: 3M steps, 3 seeds on-policy and 10 off-policy (weeks on 2 cores)"),
@@ -160,7 +171,8 @@ def make_parser(algorithm_names, default_envs_text, prog, description):
     parser.add_argument("--ray-address", default=None,
                         help="the Ray cluster to join, e.g. auto or HEAD:6379 (default: start Ray here)")
     parser.add_argument("--data_dir", default=None,
-                        help="where the runs go (default: data/bench/BUDGET in the repository)")
+                        help="where the runs go (default: book/data/bench/course for the course budget, "
+                             "data/bench/BUDGET for the others)")
     parser.add_argument("--status", action="store_true",
                         help="print where every run stands (done, running, left, time left) and exit")
     return parser
@@ -185,7 +197,7 @@ def main(argv=None, algorithms=None, default_envs=None, prog="python bench/retur
     chosen = {name: algorithms[name] for name in (args.algos or algorithms)}
     # The budget's tasks, or those of them that the caller runs (SB3: Hopper-v5 and HalfCheetah-v5).
     envs = args.envs or [env_id for env_id in budget.envs if default_envs is None or env_id in default_envs]
-    data_dir = args.data_dir or osp.join(REPO, "data", "bench", args.budget)
+    data_dir = args.data_dir or budget.data_dir(args.budget)
     try:
         for env_id in envs:
             check_env_id(env_id)

@@ -5,8 +5,8 @@
     python bench/sb3_returns.py --budget smoke --envs Pendulum-v1
 
 The same command line, budgets and machinery as ``bench/returns_suite.py`` (incremental, ``--workers``,
-``--backend ray``), and the same data directory, ``data/bench/<budget>/``: the runs are ``sb3-ppo_ENV``,
-``sb3-sac_ENV`` and ``sb3-td3_ENV`` beside spinup_lite's ``ppo_ENV`` ... Each writes ``progress.txt`` and
+``--backend ray``), and the same data directory (``book/data/bench/course/`` for the course budget): the
+runs are ``sb3-ppo_ENV``, ``sb3-sac_ENV`` and ``sb3-td3_ENV`` beside spinup_lite's ``ppo_ENV`` ... Each writes ``progress.txt`` and
 ``config.json`` with spinup_lite's logger, so the same columns mean the same thing:
 
 * PPO, an on-policy row per rollout of ``steps_per_epoch`` steps (``Epoch`` from 0), after its update:

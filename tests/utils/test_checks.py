@@ -67,6 +67,10 @@ def test_none_is_allowed_only_where_the_default_is_none():
     ("ddpg", dict(epochs=0)), ("ddpg", dict(batch_size=-1)),
     ("td3", dict(epochs=-1)), ("td3", dict(policy_delay=0)),
     ("sac", dict(epochs=0)), ("sac", dict(replay_size=0)),
+    # The words-or-numbers arguments have no check of their own in sac.py and trpo.py: the table is the only one.
+    ("sac", dict(alpha=True)), ("sac", dict(alpha="high")), ("sac", dict(alpha=-0.1)),
+    ("sac", dict(alpha=np.float64(-1.0))), ("sac", dict(alpha=np.bool_(True))), ("sac", dict(alpha=None)),
+    ("trpo", dict(algo="ppo")), ("trpo", dict(algo=None)), ("trpo", dict(algo=1)),
 ])
 def test_every_training_function_checks_its_arguments_first(tmp_path, algo, bad):
     made = []

@@ -18,7 +18,6 @@ import torch
 from spinup_lite.algos import off_policy
 from spinup_lite.algos.sac import core
 from spinup_lite.utils import checks
-from spinup_lite.utils.errors import UserError
 from spinup_lite.utils.logx import EpochLogger
 
 
@@ -116,8 +115,6 @@ def sac(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, step
     checks.check_arguments(sac, locals())  # bad values fail here, before anything is made
     off_policy.require_single_process("SAC")
     auto_alpha = isinstance(alpha, str) and alpha == "auto"
-    if not auto_alpha and (isinstance(alpha, (bool, str)) or not isinstance(alpha, (int, float)) or alpha < 0):
-        raise UserError("alpha must be a number >= 0 or 'auto', got %r" % (alpha,))
     logger = EpochLogger(**logger_kwargs)
     logger.save_config(locals())
 

@@ -19,7 +19,6 @@ from torch.optim import Adam
 from spinup_lite.algos import on_policy
 from spinup_lite.algos.trpo import core
 from spinup_lite.utils import checks, parallel
-from spinup_lite.utils.errors import UserError
 from spinup_lite.utils.logx import EpochLogger
 
 EPS = 1e-8
@@ -123,8 +122,6 @@ def trpo(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, ste
     was accepted and the policy was left unchanged), Time (seconds).
     """
     checks.check_arguments(trpo, locals())  # bad values fail here, before anything is made
-    if algo not in ("trpo", "npg"):
-        raise UserError("algo must be 'trpo' or 'npg', got %r" % (algo,))
 
     # Join the process group (if any) first: everything below may talk to the other processes.
     parallel.setup_pytorch_for_parallel()
