@@ -1,0 +1,101 @@
+"""Tests for spinup_lite.utils.benchmark: reading benchmark runs, final returns, normalised scores, the IQM
+and its bootstrap interval."""
+import json
+
+import numpy as np
+import pytest
+
+from spinup_lite.utils import benchmark
+from spinup_lite.utils.errors import UserError
+
+
+def write_run(root, algo, env, seed, returns, steps_per_epoch, epochs=None, metric="AverageEpRet"):
+    folder = root / f"{algo}_{env}" / f"{algo}_{env}_s{seed}"
+    folder.mkdir(parents=True)
+    lines = ["Epoch\t%s\tTotalEnvInteracts\tTime" % metric]
+    for i, value in enumerate(returns):
+        lines.append("%d\t%r\t%d\t%r" % (i, value, (i + 1) * steps_per_epoch, 2.0 * (i + 1)))
+    (folder / "progress.txt").write_text("\n".join(lines) + "\n")
+    (folder / "config.json").write_text(json.dumps(dict(epochs=epochs or len(returns), seed=seed)))
+    return folder
+
+
+def test_runs_are_read_with_their_metric_and_unfinished_ones_left_out(tmp_path):
+    write_run(tmp_path, "ppo", "hopper-v5", 0, [1.0, 2.0, 3.0], 4000)
+    write_run(tmp_path, "ppo", "hopper-v5", 10, [1.0, 2.0], 4000, epochs=3)   # still training
+    write_run(tmp_path, "sac", "hopper-v5", 0, [5.0, 7.0], 10000, metric="AverageTestEpRet")
+    (tmp_path / "notes").mkdir()                                             # not a run: ignored
+    runs = benchmark.load_runs(str(tmp_path))
+    assert [(run.algo, run.env, run.seed) for run in runs] == [("ppo", "hopper-v5", 0), ("sac", "hopper-v5", 0)]
+    ppo, sac = runs
+    assert ppo.metric == "AverageEpRet" and sac.metric == "AverageTestEpRet"
+    assert list(sac.steps) == [10000, 20000] and sac.seconds == 4.0
+    everything = benchmark.load_runs(str(tmp_path), complete_only=False)
+    assert len(everything) == 3 and not [run for run in everything if run.seed == 10][0].complete
+
+
+def test_a_missing_folder_is_a_user_error(tmp_path):
+    with pytest.raises(UserError, match="not a folder of benchmark runs"):
+        benchmark.load_runs(str(tmp_path / "nowhere"))
+
+
+def test_final_return_averages_the_last_tenth_of_the_steps(tmp_path):
+    # 20 epochs of 4000 steps: the last 10 % (8000 steps) are the last two epochs.
+    on = benchmark.load_run(str(write_run(tmp_path, "vpg", "swimmer-v5", 0, list(range(20)), 4000)))
+    assert benchmark.final_return(on) == pytest.approx((18 + 19) / 2)
+    # 10 epochs of 10000 steps: only the last evaluation.
+    off = benchmark.load_run(str(write_run(tmp_path, "td3", "swimmer-v5", 0, list(range(10)), 10000,
+                                           metric="AverageTestEpRet")))
+    assert benchmark.final_return(off) == 9
+
+
+def test_final_returns_table_and_curves(tmp_path):
+    for seed, last in ((0, 10.0), (10, 20.0)):
+        write_run(tmp_path, "ddpg", "ant-v5", seed, [0.0, last], 10000, metric="AverageTestEpRet")
+    runs = benchmark.load_runs(str(tmp_path))
+    assert benchmark.final_returns(runs) == {("ddpg", "ant-v5"): (15.0, 5.0, 2)}
+    steps, returns = benchmark.curves(runs, "ddpg", "ant-v5")
+    assert list(steps) == [10000, 20000] and returns.shape == (2, 2)
+    with pytest.raises(KeyError):
+        benchmark.curves(runs, "sac", "ant-v5")
+
+
+def test_normalized_scores_put_random_at_zero_and_the_best_mean_at_one(tmp_path):
+    write_run(tmp_path, "a", "t-v5", 0, [100.0], 1000)
+    write_run(tmp_path, "a", "t-v5", 1, [300.0], 1000)
+    write_run(tmp_path, "b", "t-v5", 0, [50.0], 1000)
+    scores = benchmark.normalized_scores(benchmark.load_runs(str(tmp_path)), {"t-v5": 0.0})
+    assert scores["a"]["t-v5"] == [pytest.approx(0.5), pytest.approx(1.5)]   # best mean is 200
+    assert scores["b"]["t-v5"] == [pytest.approx(0.25)]
+
+
+def test_interquartile_mean():
+    assert benchmark.interquartile_mean([1, 2, 3, 4]) == 2.5
+    # Five values: the middle half is [1.25, 3.75) of the sorted positions, the edge values count 0.75.
+    assert benchmark.interquartile_mean([5, 1, 4, 2, 3]) == pytest.approx((0.75 * 2 + 3 + 0.75 * 4) / 2.5)
+    # One wild value among eight changes the IQM little and the mean a lot.
+    values = [1.0] * 7 + [1000.0]
+    assert benchmark.interquartile_mean(values) == 1.0 and np.mean(values) > 100
+    with pytest.raises(ValueError):
+        benchmark.interquartile_mean([])
+
+
+def test_bootstrap_interval_contains_the_point_and_grows_with_the_spread():
+    tight = {"x": [0.9, 1.0, 1.1], "y": [0.95, 1.0, 1.05]}
+    loose = {"x": [0.2, 1.0, 1.8], "y": [0.5, 1.0, 1.5]}
+    point, low, high = benchmark.iqm_with_interval(tight)
+    assert low <= point <= high
+    _, loose_low, loose_high = benchmark.iqm_with_interval(loose)
+    assert loose_high - loose_low > 2 * (high - low)
+    assert benchmark.iqm_with_interval({"x": [0.5, 0.5]}) == (0.5, 0.5, 0.5)
+    # Fixed seed: the same interval every time.
+    assert benchmark.iqm_with_interval(loose) == benchmark.iqm_with_interval(loose)
+
+
+def test_task_ids_and_the_random_baseline():
+    assert benchmark.task_id("halfcheetah-v5") == "HalfCheetah-v5"
+    with pytest.raises(UserError, match="no Gymnasium environment"):
+        benchmark.task_id("nothing-v0")
+    # Pendulum's random return is strongly negative; the same seed gives the same number.
+    first = benchmark.random_policy_return("Pendulum-v1", episodes=2)
+    assert first < -500 and first == benchmark.random_policy_return("Pendulum-v1", episodes=2)
