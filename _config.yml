@@ -21,10 +21,11 @@ exclude_patterns:
   - "**.ipynb_checkpoints"
 
 execute:
-  # Every build runs every cell. jupyter-cache keys on code, and the en and zh twins have identical code,
-  # so it would serve the Chinese page the English outputs (English plot labels). What is expensive, a
-  # page's training run, is made once and reused by spinup_lite.book.train_once instead (DESIGN.md).
-  execute_notebooks: force
+  # scripts/book/execute.py runs every notebook once per language and fills this cache; the build then
+  # reads each page's outputs from it. jupyter-cache keys on code cells and kernelspec: the zh pages name
+  # their kernel "Python 3 (zh)" so that they get their own entries (their labels are Chinese).
+  execute_notebooks: cache
+  cache: _build/.jupyter_cache
   # A guard against a hung cell, not the pages' budget (about 60-90 s per page, measured and kept by hand).
   timeout: 300
   allow_errors: false
@@ -93,6 +94,9 @@ sphinx:
     nitpick_ignore_regex:
       - ["py:(class|exc|func|meth|mod|data|attr|obj)", ".*"]
     myst_footnote_transition: false
+    # Markdown that a cell displays (the benchmark page's tables) is parsed as MyST, which has tables;
+    # myst-nb's default, CommonMark, has none.
+    nb_render_markdown_format: myst
     # Serve MathJax 3 from the build itself (copied from the npm package by scripts/book/fetch_mathjax.sh):
     # the default CDN cannot be reached in CI. Relative to _static/.
     mathjax_path: mathjax/tex-chtml.js

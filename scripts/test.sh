@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
 # Everything CI checks, in order (run through `make test`, which sets up the environment first):
 #   1. the package's tests, the bilingual/pairing checks and the autograder tests (pytest, 2 workers)
-#   2. every notebook under notebooks/ executed top to bottom (nbval)
-#   3. the book build (every cell executed; any warning or cell error fails)
+#   2. every notebook under notebooks/ executed top to bottom in its own folder, once per language, into
+#      the build's jupyter-cache (scripts/book/execute.py; any cell error fails)
+#   3. the book build, which reads the outputs from that cache (any warning fails)
 #   4. a headless-browser check of the built site
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export MUJOCO_GL="${MUJOCO_GL:-egl}"
-# One OpenMP/torch thread per process: the course's networks are small, nbval and pytest run two processes
+# One OpenMP/torch thread per process: the course's networks are small, pytest and execute.py run two processes
 # at once on a 2-core machine, and two threads each made training up to ten times slower (spin-waiting).
 export OMP_NUM_THREADS="${OMP_NUM_THREADS:-1}"
 workers="${PYTEST_WORKERS:-2}"
@@ -17,9 +18,8 @@ step() { printf '\n==== %s\n' "$*"; }
 step "unit, learning and bilingual tests"
 python -m pytest tests -n "$workers" -p no:cacheprovider
 
-step "notebooks (nbval)"
-# loadscope keeps all cells of one notebook on the same worker, in order.
-python -m pytest --nbval-lax notebooks -n "$workers" --dist loadscope -p no:cacheprovider
+step "notebooks, executed once per language"
+python scripts/book/execute.py --workers "$workers"
 
 step "book build"
 scripts/book/build.sh

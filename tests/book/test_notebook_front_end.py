@@ -1,7 +1,8 @@
 """Running the chapters locally: `make lab` starts JupyterLab on notebooks/, and it serves every chapter.
 
-(That each notebook executes top to bottom with its own folder as the working directory is what the
-nbval step of scripts/test.sh checks: nbval starts each kernel in the notebook's folder, as Jupyter does.)
+(That each notebook executes top to bottom with its own folder as the working directory is what
+scripts/book/execute.py checks in scripts/test.sh: it starts each kernel in the notebook's folder, as Jupyter
+does; tests/book/test_execute.py tests that.)
 """
 
 from __future__ import annotations
