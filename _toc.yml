@@ -25,6 +25,7 @@ parts:
       - file: book/en/ddpg
       - file: book/en/td3
       - file: book/en/sac
+      - file: book/en/benchmarks
   - caption: Resources
     chapters:
       - file: book/en/spinning_up
@@ -62,6 +63,7 @@ parts:
       - file: book/zh/ddpg
       - file: book/zh/td3
       - file: book/zh/sac
+      - file: book/zh/benchmarks
   - caption: 资源
     chapters:
       - file: book/zh/spinning_up

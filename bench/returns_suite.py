@@ -5,6 +5,7 @@
     python bench/returns_suite.py --budget course --algos ppo sac --envs Hopper-v5 --seeds 0
     python bench/returns_suite.py --budget full --backend ray --ray-address auto   # on a Ray cluster
     python bench/returns_suite.py --budget smoke                    # every algorithm, briefly, on Hopper-v5
+    git add $(python bench/returns_suite.py --budget course --finished-files)   # commit the finished runs
 
 The experiment is the one of Spinning Up's benchmark page: on-policy algorithms (VPG, TRPO, PPO) with
 (64, 32) tanh networks and 4000 environment steps per epoch, their performance being the average return
@@ -175,6 +176,9 @@ def make_parser(algorithm_names, default_envs_text, prog, description):
                              "data/bench/BUDGET for the others)")
     parser.add_argument("--status", action="store_true",
                         help="print where every run stands (done, running, left, time left) and exit")
+    parser.add_argument("--finished-files", action="store_true",
+                        help="print the progress.txt and config.json of every finished run under the data "
+                             "folder, one path a line, and exit (to commit them: git add $(... --finished-files))")
     return parser
 
 
@@ -198,6 +202,13 @@ def main(argv=None, algorithms=None, default_envs=None, prog="python bench/retur
     # The budget's tasks, or those of them that the caller runs (SB3: Hopper-v5 and HalfCheetah-v5).
     envs = args.envs or [env_id for env_id in budget.envs if default_envs is None or env_id in default_envs]
     data_dir = args.data_dir or budget.data_dir(args.budget)
+    if args.finished_files:
+        from spinup_lite.utils.benchmark import load_runs
+
+        for run in load_runs(data_dir) if osp.isdir(data_dir) else []:
+            for name in ("progress.txt", "config.json"):
+                print(osp.relpath(osp.join(run.folder, name)))
+        return 0
     try:
         for env_id in envs:
             check_env_id(env_id)

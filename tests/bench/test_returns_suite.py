@@ -162,3 +162,17 @@ def test_sb3_runs_write_progress_in_our_format(tmp_path):
         assert all(-3300 < value <= 0 for value in returns)
         assert {"AverageEpRet", "StdEpRet", "MaxEpRet", "MinEpRet", "Time"} <= set(rows[0].split("\t"))
         assert osp.isfile(osp.join(data_dir, name, name + "_s0", "config.json"))
+
+
+def test_finished_files_lists_only_the_finished_runs(tmp_path, capsys):
+    suite = _load_suite()
+    for seed, rows in ((0, 2), (10, 1)):          # seed 10 has trained 1 of its 2 epochs
+        folder = tmp_path / "ppo_hopper-v5" / ("ppo_hopper-v5_s%d" % seed)
+        folder.mkdir(parents=True)
+        (folder / "config.json").write_text('{"epochs": 2}')
+        (folder / "progress.txt").write_text("Epoch\tAverageEpRet\tTotalEnvInteracts\tTime\n" + "".join(
+            "%d\t1.0\t%d\t1.0\n" % (i, 4000 * (i + 1)) for i in range(rows)))
+    assert suite.main(["--budget", "course", "--data_dir", str(tmp_path), "--finished-files"]) == 0
+    printed = [osp.abspath(line) for line in capsys.readouterr().out.split()]
+    done = tmp_path / "ppo_hopper-v5" / "ppo_hopper-v5_s0"
+    assert printed == [str(done / "progress.txt"), str(done / "config.json")]
