@@ -29,6 +29,7 @@ import os
 import shutil
 import subprocess
 import sys
+import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
@@ -42,6 +43,7 @@ LANGUAGES = ("en", "zh")  # in this order: see the module docstring
 INPUTS = ("spinup_lite", "exercises", "solutions", "bench", "book/data")
 INPUT_SUFFIXES = (".py", ".txt", ".json", ".csv", ".npz", ".yml", ".yaml", ".toml")
 FINGERPRINT_FILE = "inputs.sha256"
+KERNEL_NOTICE = "Kernel is running over TCP without encryption"
 
 
 def config(repo_root: Path = REPO_ROOT) -> dict:
@@ -135,8 +137,19 @@ def execute_one(path: str, timeout: int) -> tuple[str, str | None, str, float]:
     from jupyter_cache.executors.utils import single_nb_execution
 
     notebook = nbformat.read(path, as_version=4)
-    result = single_nb_execution(notebook, cwd=str(Path(path).parent), timeout=timeout, allow_errors=False,
-                                 meta_override=True)
+    # The kernel writes to this process's stderr; keep what it says but its notice about local TCP, which
+    # every kernel prints once and which says nothing about the page.
+    with tempfile.TemporaryFile(mode="w+") as kernel_stderr:
+        saved = os.dup(2)
+        os.dup2(kernel_stderr.fileno(), 2)
+        try:
+            result = single_nb_execution(notebook, cwd=str(Path(path).parent), timeout=timeout,
+                                         allow_errors=False, meta_override=True)
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+        kernel_stderr.seek(0)
+        sys.stderr.write("".join(line for line in kernel_stderr if KERNEL_NOTICE not in line))
     error = None if result.err is None else (result.exc_string or repr(result.err))
     return path, error, nbformat.writes(notebook), result.time
 
