@@ -100,3 +100,50 @@ def test_the_page_draws_its_numbers_from_the_data_not_from_prose():
         text = (REPO_ROOT / "book" / language / "benchmarks.md").read_text(encoding="utf-8")
         assert 'book_data("bench/course")' in text
         assert "benchmark.final_returns(runs)" in text and "benchmark.iqm_with_interval" in text
+
+
+def synthetic_run(folder: Path, epochs: int, steps_per_epoch: int, metric: str, final: float) -> None:
+    """A finished run whose metric is ``final`` at every epoch (so its final return is ``final``)."""
+    folder.mkdir(parents=True)
+    rows = ["Epoch\t%s\tTotalEnvInteracts\tTime" % metric]
+    rows += ["%d\t%r\t%d\t%r" % (i, final, (i + 1) * steps_per_epoch, 30.0 * (i + 1)) for i in range(epochs)]
+    (folder / "progress.txt").write_text("\n".join(rows) + "\n")
+    (folder / "config.json").write_text(json.dumps(dict(epochs=epochs, steps_per_epoch=steps_per_epoch)))
+
+
+def test_the_page_runs_every_branch_on_complete_data(tmp_path):
+    """The committed data may not yet hold a task that every algorithm has finished: run the page on a
+    complete synthetic data set (Hopper-v5, all algorithms and seeds, SB3 included) so that the aggregate
+    and the SB3 comparison are executed too, and check what they print."""
+    import nbformat
+    from nbclient import NotebookClient
+
+    course = tmp_path / "course"
+    (course / "notebooks" / "en").mkdir(parents=True)
+    for name in ("_toc.yml",):
+        (course / name).write_text((REPO_ROOT / name).read_text())
+    for name in ("spinup_lite", "bench"):
+        (course / name).symlink_to(REPO_ROOT / name, target_is_directory=True)
+    data = course / "book" / "data" / "bench" / "course"
+    budget = suite.BUDGETS["course"]
+    finals = {"vpg": 100.0, "trpo": 200.0, "ppo": 300.0, "ddpg": 400.0, "td3": 500.0, "sac": 600.0,
+              "sb3-ppo": 300.0, "sb3-sac": 300.0, "sb3-td3": 250.0}
+    for algo, final in finals.items():
+        family = suite.OFF_POLICY if algo in ("ddpg", "td3", "sac", "sb3-sac", "sb3-td3") else suite.ON_POLICY
+        settings = budget.settings(family)
+        for seed in budget.seeds[family]:
+            name = f"{algo}_hopper-v5"
+            synthetic_run(data / name / f"{name}_s{seed}", settings["epochs"], settings["steps_per_epoch"],
+                          suite.METRIC[family], final + seed)
+    notebook = nbformat.read(REPO_ROOT / "notebooks" / "en" / "benchmarks.ipynb", as_version=4)
+    NotebookClient(notebook, timeout=300, resources={"metadata": {"path": str(course / "notebooks" / "en")}}).execute()
+    text = "".join(output.get("text", "") + output.get("data", {}).get("text/markdown", "")
+                   for cell in notebook.cells if cell.cell_type == "code" for output in cell.outputs)
+    assert "in all 27 of 108 runs" in text
+    assert "tasks in the aggregate: Hopper-v5" in text
+    # SAC has the best mean on Hopper (610 with seeds 0, 10, 20): its normalised scores straddle 1.
+    assert "SAC   IQM  1.00" in text
+    # Our PPO (310 on average) over SB3's (310): ratio 1.00; TD3 (510) over SB3's TD3 (260): 1.96.
+    assert "| Hopper-v5 | PPO 310 ± 8 (3) | 310 ± 8 (3) | 1.00 |" in text
+    assert "| Hopper-v5 | TD3 510 ± 8 (3) | 260 ± 8 (3) | 1.96 |" in text
+    assert "training time of the 27 finished runs" in text
