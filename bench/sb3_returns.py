@@ -31,11 +31,22 @@ What SB3 does not let us match, so stays SB3's: PPO trains the value function in
 the policy, with one optimizer and one learning rate (3e-4; spinup_lite: 80 separate steps at 1e-3, never
 stopped early), and its KL estimate is ``mean((r - 1) - log r)`` rather than ``mean(log pi_old - log pi)``;
 SB3's PPO episodes run on across rollouts, where spinup_lite starts a new episode with every epoch (both
-report only episodes that ended); TD3 has one learning rate for both networks (we give it ``pi_lr``). These
-runs start again from scratch after an interruption (no checkpoint); they take no ``--cpu``.
+report only episodes that ended); TD3 has one learning rate for both networks (we give it ``pi_lr``). They take no ``--cpu``.
+
+Interrupted runs continue as spinup_lite's do: after every epoch's row (and, off-policy, once the episode under
+way has ended and SB3 has made its updates for it) the run saves SB3's model with its optimizers
+(``pyt_save/sb3_model_STEP.zip``), the filled part of the replay buffer (``pyt_save/sb3_buffer_STEP.npz``) and,
+last, spinup_lite's ``pyt_save/checkpoint.pt``, which names those two files and holds the Python, numpy and
+torch random states. A resumed run starts a new episode (off-policy, as the run would have done at that point
+anyway; PPO cuts the episode under way, which its uninterrupted run would have carried into the next rollout),
+and the environments' own random streams are seeded again from the seed and the step count, so it is not step
+for step the run it would have been. A run stopped at its last epoch and then trained further (a larger
+``--epochs``) also misses the last step of that epoch, which SB3 does not store once the callback has ended
+training, and the updates of the episode it cut.
 
 Needs stable-baselines3 (``bench/requirements.txt``); the package spinup_lite never imports it.
 """
+import os
 import sys
 import time
 
@@ -75,15 +86,91 @@ def _epoch_logger(logger_kwargs, config):
     return logger
 
 
-def _rows_callback(logger, on_policy, steps_per_epoch, epochs, test_env=None, num_test_episodes=0, seed=0):
-    """An SB3 callback that logs one row per epoch into ``logger`` (see the module docstring)."""
+def _save_buffer(buffer, path):
+    """The filled rows of SB3's ReplayBuffer ``buffer`` (and where it stands) as a .npz file at ``path``."""
+    import numpy as np
+
+    rows = buffer.buffer_size if buffer.full else buffer.pos
+    with open(path, "wb") as f:
+        np.savez(f, pos=buffer.pos, full=buffer.full,
+                 **{name: getattr(buffer, name)[:rows] for name in _BUFFER_ARRAYS})
+
+
+def _load_buffer(buffer, path):
+    """Put the rows that :func:`_save_buffer` wrote back into the (empty, same-sized) ReplayBuffer ``buffer``."""
+    import numpy as np
+
+    with np.load(path) as saved:
+        for name in _BUFFER_ARRAYS:
+            rows = saved[name]
+            getattr(buffer, name)[:len(rows)] = rows
+        buffer.pos, buffer.full = int(saved["pos"]), bool(saved["full"])
+
+
+# What SB3's ReplayBuffer (without optimize_memory_usage) holds per step.
+_BUFFER_ARRAYS = ("observations", "next_observations", "actions", "rewards", "dones", "timeouts")
+
+
+def _save_checkpoint(model, logger, epoch, elapsed):
+    """Save the resume point of an SB3 run (module docstring); ``checkpoint.pt`` last, so it never names a file
+    that is not complete, and the files of the resume point before it are removed once it is written."""
+    folder = os.path.join(logger.output_dir, "pyt_save")
+    os.makedirs(folder, exist_ok=True)
+    writers = {"model_file": ("sb3_model_%d.zip", model.save)}
+    if getattr(model, "replay_buffer", None) is not None:   # off-policy
+        writers["buffer_file"] = ("sb3_buffer_%d.npz", lambda path: _save_buffer(model.replay_buffer, path))
+    files = {}
+    for key, (pattern, write) in writers.items():
+        files[key] = pattern % model.num_timesteps
+        temporary = os.path.join(folder, "tmp_" + files[key])   # a crash mid-write leaves no half file
+        write(temporary)
+        os.replace(temporary, os.path.join(folder, files[key]))
+    logger.save_checkpoint(dict(epoch=epoch, elapsed=elapsed, **files))
+    for name in os.listdir(folder):
+        if name.startswith(("sb3_", "tmp_sb3_")) and name not in files.values():
+            os.remove(os.path.join(folder, name))
+
+
+def _model(model_class, logger, seed, env, **make):
+    """``(model, state)``: a new ``model_class(**make)``, or, when ``logger`` resumes a run, the model (and
+    replay buffer) of its checkpoint, with the checkpoint's random states kept (SB3's load reseeds them)."""
+    import random
+
+    import numpy as np
+    import torch
+
+    state = logger.load_checkpoint()
+    if state is None:
+        return model_class(env=env, seed=seed, device="cpu", verbose=0, **make), None
+    kept = random.getstate(), np.random.get_state(), torch.get_rng_state()
+    folder = os.path.join(logger.output_dir, "pyt_save")
+    model = model_class.load(os.path.join(folder, state["model_file"]), env=env, device="cpu")
+    if "buffer_file" in state:
+        _load_buffer(model.replay_buffer, os.path.join(folder, state["buffer_file"]))
+    random.setstate(kept[0])
+    np.random.set_state(kept[1])
+    torch.set_rng_state(kept[2])
+    model.env.seed(seed + model.num_timesteps)
+    model.action_space.seed(seed + model.num_timesteps)
+    return model, state
+
+
+def _rows_callback(logger, on_policy, steps_per_epoch, epochs, state=None, test_env=None, num_test_episodes=0,
+                   seed=0):
+    """An SB3 callback that logs one row per epoch into ``logger`` and saves the resume points (see the module
+    docstring); ``state`` is the checkpoint a resumed run continues from."""
     from stable_baselines3.common.callbacks import BaseCallback
 
     class EpochRows(BaseCallback):
         def __init__(self):
             super().__init__()
-            self.start, self.epoch, self.rollout_done = time.time(), 0, False
-            self.test_seeded = False
+            self.start, self.rollout_done, self.pending_checkpoint = time.time(), False, None
+            self.elapsed_before = float(state["elapsed"]) if state else 0.0
+            self.epoch = int(state["epoch"]) + (1 if on_policy else 0) if state else 0
+            self.test_seed = seed + 10000 + (int(state["epoch"]) * steps_per_epoch if state else 0)
+
+        def _elapsed(self):
+            return self.elapsed_before + time.time() - self.start
 
         def _on_step(self):
             for info in self.locals["infos"]:
@@ -99,14 +186,17 @@ def _rows_callback(logger, on_policy, steps_per_epoch, epochs, test_env=None, nu
             logger.log_tabular("EpLen", average_only=True)
             logger.log_tabular("TestEpLen", average_only=True)
             logger.log_tabular("TotalEnvInteracts", self.num_timesteps)
-            logger.log_tabular("Time", time.time() - self.start)
+            logger.log_tabular("Time", self._elapsed())
             logger.dump_tabular()
+            # Saved once the episode under way has ended and been trained on (_on_rollout_start), so that the
+            # resume point holds all of its steps and updates; at the last epoch, when learn() ends.
+            self.pending_checkpoint = self.epoch
             return self.epoch < epochs   # False ends learn() exactly at the last epoch
 
         def _test(self):
             for _ in range(num_test_episodes):
-                obs, _ = test_env.reset(seed=None if self.test_seeded else seed + 10000)
-                self.test_seeded = True
+                obs, _ = test_env.reset(seed=self.test_seed)
+                self.test_seed = None
                 ep_ret, ep_len, over = 0.0, 0, False
                 while not over:
                     action, _ = self.model.predict(obs, deterministic=True)
@@ -120,9 +210,11 @@ def _rows_callback(logger, on_policy, steps_per_epoch, epochs, test_env=None, nu
 
         def _on_rollout_start(self):
             self._dump_on_policy_row()
+            self._save_pending_checkpoint()
 
         def _on_training_end(self):
             self._dump_on_policy_row()
+            self._save_pending_checkpoint()
 
         def _dump_on_policy_row(self):
             if not self.rollout_done:
@@ -131,10 +223,16 @@ def _rows_callback(logger, on_policy, steps_per_epoch, epochs, test_env=None, nu
             logger.log_tabular("EpRet", with_min_and_max=True)
             logger.log_tabular("EpLen", average_only=True)
             logger.log_tabular("TotalEnvInteracts", self.num_timesteps)
-            logger.log_tabular("Time", time.time() - self.start)
+            logger.log_tabular("Time", self._elapsed())
             logger.dump_tabular()
+            self.pending_checkpoint = self.epoch
             self.epoch += 1
             self.rollout_done = False
+
+        def _save_pending_checkpoint(self):
+            if self.pending_checkpoint is not None:
+                _save_checkpoint(self.model, logger, self.pending_checkpoint, self._elapsed())
+                self.pending_checkpoint = None
 
     return EpochRows()
 
@@ -146,12 +244,17 @@ def sb3_ppo(env_fn, ac_kwargs=dict(), seed=0, steps_per_epoch=4000, epochs=50, g
     from stable_baselines3 import PPO
 
     env = _make_env(env_fn, max_ep_len)
-    model = PPO("MlpPolicy", env, n_steps=steps_per_epoch, batch_size=steps_per_epoch, n_epochs=train_pi_iters,
-                learning_rate=pi_lr, gamma=gamma, gae_lambda=lam, clip_range=clip_ratio, ent_coef=0.0,
-                max_grad_norm=float("inf"), target_kl=target_kl, normalize_advantage=True,
-                policy_kwargs=_policy_kwargs(ac_kwargs, on_policy=True), seed=seed, device="cpu", verbose=0)
-    model.learn(total_timesteps=steps_per_epoch * epochs,
-                callback=_rows_callback(logger, True, steps_per_epoch, epochs))
+    model, state = _model(PPO, logger, seed, env, policy="MlpPolicy", n_steps=steps_per_epoch,
+                          batch_size=steps_per_epoch, n_epochs=train_pi_iters, learning_rate=pi_lr, gamma=gamma,
+                          gae_lambda=lam, clip_range=clip_ratio, ent_coef=0.0, max_grad_norm=float("inf"),
+                          target_kl=target_kl, normalize_advantage=True,
+                          policy_kwargs=_policy_kwargs(ac_kwargs, on_policy=True))
+    _learn(model, steps_per_epoch * epochs, _rows_callback(logger, True, steps_per_epoch, epochs, state))
+
+
+def _learn(model, total_steps, callback):
+    """Train ``model`` until it has made ``total_steps`` steps in all (a resumed one only those it has left)."""
+    model.learn(total_timesteps=total_steps - model.num_timesteps, callback=callback, reset_num_timesteps=False)
 
 
 def _with_random_warmup(algorithm_class, start_steps):
@@ -172,11 +275,11 @@ def _off_policy(algorithm, env_fn, ac_kwargs, seed, steps_per_epoch, epochs, sta
 
     env, test_env = _make_env(env_fn, max_ep_len), _make_env(env_fn, max_ep_len)
     model_class = _with_random_warmup(getattr(stable_baselines3, algorithm), start_steps)
-    model = model_class("MlpPolicy", env, learning_starts=update_after, train_freq=(1, "episode"),
-                        gradient_steps=-1, policy_kwargs=_policy_kwargs(ac_kwargs, on_policy=False), seed=seed,
-                        device="cpu", verbose=0, **algorithm_kwargs)
-    callback = _rows_callback(logger, False, steps_per_epoch, epochs, test_env, num_test_episodes, seed)
-    model.learn(total_timesteps=steps_per_epoch * epochs, callback=callback)
+    model, state = _model(model_class, logger, seed, env, policy="MlpPolicy", learning_starts=update_after,
+                          train_freq=(1, "episode"), gradient_steps=-1,
+                          policy_kwargs=_policy_kwargs(ac_kwargs, on_policy=False), **algorithm_kwargs)
+    callback = _rows_callback(logger, False, steps_per_epoch, epochs, state, test_env, num_test_episodes, seed)
+    _learn(model, steps_per_epoch * epochs, callback)
 
 
 def sb3_sac(env_fn, ac_kwargs=dict(), seed=0, steps_per_epoch=5000, epochs=100, replay_size=int(1e6), gamma=0.99,

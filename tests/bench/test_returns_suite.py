@@ -11,6 +11,7 @@ import subprocess
 import sys
 import time
 
+import numpy
 import pytest
 import torch
 
@@ -144,19 +145,40 @@ def test_killed_suite_continues_where_it_stopped(tmp_path):
 # Stable-Baselines3 side by side
 # ----------------------------------------------------------------------------------------------------------
 
-def test_sb3_runs_write_progress_in_our_format(tmp_path):
+def test_sb3_runs_write_progress_in_our_format_and_continue_from_their_checkpoint(tmp_path):
+    """One epoch first, then the budget's two: the second command continues each run from its checkpoint
+    (SB3's model, the replay buffer off-policy, and the step count), rather than starting it again."""
     pytest.importorskip("stable_baselines3", reason="bench/requirements.txt installs stable-baselines3")
     suite = _load_suite()
     data_dir = str(tmp_path / "bench")
-    result = subprocess.run(_command(SB3_SUITE, "--budget", "smoke", "--envs", "Pendulum-v1", "--data_dir", data_dir),
-                            capture_output=True, text=True, env=_env())
+    command = _command(SB3_SUITE, "--budget", "smoke", "--envs", "Pendulum-v1", "--data_dir", data_dir)
+    runs = [("sb3-ppo", suite.ON_POLICY, 0), ("sb3-sac", suite.OFF_POLICY, 1), ("sb3-td3", suite.OFF_POLICY, 1)]
+    first = subprocess.run(command + ["--epochs", "1"], capture_output=True, text=True, env=_env())
+    assert first.returncode == 0, first.stdout[-2000:] + first.stderr[-2000:]
+    for algo, family, _ in runs:
+        run_dir = osp.join(data_dir, "%s_pendulum-v1" % algo, "%s_pendulum-v1_s0" % algo)
+        saved = sorted(os.listdir(osp.join(run_dir, "pyt_save")))
+        expected = ["checkpoint.pt", "sb3_model_200.zip"]
+        if family == suite.OFF_POLICY:   # its 100 random warm-up steps and the updates after them
+            expected.insert(1, "sb3_buffer_200.npz")
+            with numpy.load(osp.join(run_dir, "pyt_save", "sb3_buffer_200.npz")) as buffer:
+                # stopped at its last epoch, SB3 stores no transition of the step that ended it
+                assert len(buffer["observations"]) == int(buffer["pos"]) == 199
+        assert saved == expected, (algo, saved)
+        assert run_state(run_dir, 2)[:2] == ("partial", 1)
+
+    result = subprocess.run(command, capture_output=True, text=True, env=_env())
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
-    for algo, family, first_epoch in [("sb3-ppo", suite.ON_POLICY, 0), ("sb3-sac", suite.OFF_POLICY, 1),
-                                      ("sb3-td3", suite.OFF_POLICY, 1)]:
+    assert result.stdout.count("continued from its checkpoint") == 3, result.stdout[-3000:]
+    for algo, family, first_epoch in runs:
         name = "%s_pendulum-v1" % algo
-        rows = _progress(osp.join(data_dir, name, name + "_s0"))
+        run_dir = osp.join(data_dir, name, name + "_s0")
+        rows = _progress(run_dir)
         assert _column(rows, "Epoch") == [first_epoch, first_epoch + 1]
-        assert _column(rows, "TotalEnvInteracts") == [200.0, 400.0]
+        assert _column(rows, "TotalEnvInteracts") == [200.0, 400.0]   # the step count went on from 200
+        time_column = _column(rows, "Time")
+        assert 0 < time_column[0] < time_column[1]
+        assert "sb3_model_400.zip" in os.listdir(osp.join(run_dir, "pyt_save"))
         returns = _column(rows, suite.METRIC[family])
         # Pendulum's return per 200-step episode lies in [-16.3 * 200, 0].
         assert all(-3300 < value <= 0 for value in returns)
@@ -176,3 +198,28 @@ def test_finished_files_lists_only_the_finished_runs(tmp_path, capsys):
     printed = [osp.abspath(line) for line in capsys.readouterr().out.split()]
     done = tmp_path / "ppo_hopper-v5" / "ppo_hopper-v5_s0"
     assert printed == [str(done / "progress.txt"), str(done / "config.json")]
+
+
+def test_sb3_replay_buffer_comes_back_row_for_row(tmp_path):
+    """The filled rows of SB3's replay buffer, and where it stands, survive a checkpoint (full or not)."""
+    pytest.importorskip("stable_baselines3", reason="bench/requirements.txt installs stable-baselines3")
+    import gymnasium as gym
+    from stable_baselines3.common.buffers import ReplayBuffer
+
+    spec = importlib.util.spec_from_file_location("sb3_returns", SB3_SUITE)
+    sb3_returns = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(sb3_returns)
+    env = gym.make("Pendulum-v1")
+    rng = numpy.random.default_rng(0)
+    for added in (7, 13):                         # 13 steps wrap the 10-row buffer round
+        saved = ReplayBuffer(10, env.observation_space, env.action_space, device="cpu")
+        for _ in range(added):
+            saved.add(rng.normal(size=(1, 3)), rng.normal(size=(1, 3)), rng.normal(size=(1, 1)),
+                      rng.normal(size=1), rng.random(1) < 0.1, [{}])
+        path = str(tmp_path / ("buffer_%d.npz" % added))
+        sb3_returns._save_buffer(saved, path)
+        loaded = ReplayBuffer(10, env.observation_space, env.action_space, device="cpu")
+        sb3_returns._load_buffer(loaded, path)
+        assert (loaded.pos, loaded.full) == (saved.pos, saved.full) == (added % 10, added > 10)
+        for name in sb3_returns._BUFFER_ARRAYS:
+            assert numpy.array_equal(getattr(loaded, name), getattr(saved, name)), name
