@@ -19,8 +19,8 @@ deterministic test episodes every 10,000 steps (``steps_per_epoch=10000, num_tes
 * ``full``: the published experiment, 3M steps, 3 seeds on-policy and 10 off-policy.
 * ``smoke``: 2 epochs of 200 steps, one seed, Hopper-v5, with a short random warm-up off-policy; for tests.
 
-The runs go through :func:`spinup_lite.utils.run_utils.run_grids` (two ExperimentGrids, one per family of
-algorithms), incrementally: stop the command at any point and run it again to carry on. Finished runs are
+The runs go through :func:`spinup_lite.utils.run_utils.run_grids` (an ExperimentGrid per task and family of
+algorithms, task after task, so that a suite stopped part-way has finished whole tasks), incrementally: stop the command at any point and run it again to carry on. Finished runs are
 skipped, interrupted runs continue from their last checkpoint (as ``python -m spinup_lite.run --resume``
 does), and runs that another process is training are left alone. Results go to ``book/data/bench/course/``
 for the course budget (git keeps each run's progress.txt and config.json, so the book plots them and a fresh
@@ -110,7 +110,11 @@ def spinup_algorithms():
 
 
 def build_grids(budget, algorithms, envs, seeds=None, epochs=None):
-    """One ExperimentGrid per family that has a chosen algorithm, ready for ``run_grids``.
+    """One ExperimentGrid per task and family that has a chosen algorithm, task by task, ready for ``run_grids``.
+
+    The runs go in that order, so a suite stopped part-way has finished whole tasks (every algorithm, every
+    seed) rather than one algorithm on every task: the benchmarks page can only put a task in its aggregate
+    once all six algorithms have finished it.
 
     Args:
         budget (Budget): the budget.
@@ -128,22 +132,23 @@ def build_grids(budget, algorithms, envs, seeds=None, epochs=None):
     from spinup_lite.utils.run_utils import ExperimentGrid
 
     grids = []
-    for family in FAMILIES:
-        functions = [function for fam, function in algorithms.values() if fam == family]
-        if not functions:
-            continue
-        settings = budget.settings(family)
-        if epochs is not None:
-            settings["epochs"] = epochs
-        grid = ExperimentGrid(name="")
-        grid.add("algorithm", functions, shorthand="", in_name=True)
-        grid.add("env_name", list(envs), shorthand="", in_name=True)
-        grid.add("seed", list(seeds if seeds is not None else budget.seeds[family]))
-        grid.add("ac_kwargs:hidden_sizes", settings.pop("hidden_sizes"))
-        grid.add("ac_kwargs:activation", getattr(torch.nn, settings.pop("activation")))
-        for key, value in settings.items():
-            grid.add(key, value)
-        grids.append((grid, "algorithm"))
+    for env_id in envs:
+        for family in FAMILIES:
+            functions = [function for fam, function in algorithms.values() if fam == family]
+            if not functions:
+                continue
+            settings = budget.settings(family)
+            if epochs is not None:
+                settings["epochs"] = epochs
+            grid = ExperimentGrid(name="")
+            grid.add("algorithm", functions, shorthand="", in_name=True)
+            grid.add("env_name", env_id, shorthand="", in_name=True)
+            grid.add("seed", list(seeds if seeds is not None else budget.seeds[family]))
+            grid.add("ac_kwargs:hidden_sizes", settings.pop("hidden_sizes"))
+            grid.add("ac_kwargs:activation", getattr(torch.nn, settings.pop("activation")))
+            for key, value in settings.items():
+                grid.add(key, value)
+            grids.append((grid, "algorithm"))
     return grids
 
 

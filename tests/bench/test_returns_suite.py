@@ -77,6 +77,9 @@ def test_budgets_give_the_benchmark_settings(tmp_path, budget, on_epochs, off_ep
             assert kwargs["ac_kwargs"] == dict(hidden_sizes=(400, 300), activation=torch.nn.ReLU)
             assert (kwargs["steps_per_epoch"], kwargs["epochs"]) == (10000, off_epochs)
             assert (kwargs["batch_size"], kwargs["num_test_episodes"]) == (100, 10)
+    # Task after task, so that a suite stopped part-way leaves whole tasks for the page's aggregate.
+    tasks_in_order = [run.kwargs["env_name"] for run in runs]
+    assert tasks_in_order == sorted(tasks_in_order, key=list(suite.ENVS).index)
     seeds = {run.kwargs["seed"] for run in runs if run.function.__name__ == "sac"}
     assert len(seeds) == off_seeds
 
