@@ -83,10 +83,7 @@ def run_make_notebooks(root: Path, *extra: str) -> subprocess.CompletedProcess:
 
 def test_generator_in_a_fresh_copy_reproduces_the_committed_notebooks(tmp_path):
     """Regenerate from scratch in a temporary copy: the files must equal the committed ones byte for byte."""
-    # Two twin chapters are enough to exercise the generator (converting all of them took half a minute).
-    for language in LANGUAGES:
-        (tmp_path / "book" / language).mkdir(parents=True)
-        shutil.copy(REPO_ROOT / "book" / language / CHAPTERS[0].name, tmp_path / "book" / language)
+    shutil.copytree(REPO_ROOT / "book", tmp_path / "book", ignore=shutil.ignore_patterns("_vendor", "_build"))
     shutil.copy(REPO_ROOT / "jupytext.toml", tmp_path / "jupytext.toml")
     result = run_make_notebooks(tmp_path)
     assert result.returncode == 0, result.stderr
