@@ -131,9 +131,27 @@ def prepare_environment() -> None:
         os.environ["XDG_RUNTIME_DIR"] = str(runtime)
 
 
-def execute_one(path: str, timeout: int) -> tuple[str, str | None, str, float]:
+def slowest_cell(notebook) -> str:
+    """"slowest cell N: S s" from the timings nbclient recorded in each code cell's metadata, which it
+    removes (the cached notebook stays as it was without them); "" when no cell has them."""
+    from datetime import datetime
+
+    slowest = None
+    for index, cell in enumerate(notebook.cells):
+        timing = cell.get("metadata", {}).pop("execution", None) if cell.cell_type == "code" else None
+        if not timing or "iopub.status.busy" not in timing or "iopub.status.idle" not in timing:
+            continue
+        busy, idle = (datetime.fromisoformat(timing[key].replace("Z", "+00:00"))
+                      for key in ("iopub.status.busy", "iopub.status.idle"))
+        seconds = (idle - busy).total_seconds()
+        if slowest is None or seconds > slowest[1]:
+            slowest = (index, seconds)
+    return "" if slowest is None else "slowest cell %d: %.0f s" % slowest
+
+
+def execute_one(path: str, timeout: int) -> tuple[str, str | None, str, float, str]:
     """Run one notebook top to bottom in its own folder. Returns (path, error text or None, the executed
-    notebook as JSON, seconds)."""
+    notebook as JSON, seconds, which cell took longest: see :func:`slowest_cell`)."""
     from jupyter_cache.executors.utils import single_nb_execution
 
     notebook = nbformat.read(path, as_version=4)
@@ -144,14 +162,15 @@ def execute_one(path: str, timeout: int) -> tuple[str, str | None, str, float]:
         os.dup2(kernel_stderr.fileno(), 2)
         try:
             result = single_nb_execution(notebook, cwd=str(Path(path).parent), timeout=timeout,
-                                         allow_errors=False, meta_override=True)
+                                         allow_errors=False, meta_override=True, record_timing=True)
         finally:
             os.dup2(saved, 2)
             os.close(saved)
         kernel_stderr.seek(0)
         sys.stderr.write("".join(line for line in kernel_stderr if KERNEL_NOTICE not in line))
     error = None if result.err is None else (result.exc_string or repr(result.err))
-    return path, error, nbformat.writes(notebook), result.time
+    slowest = slowest_cell(notebook)
+    return path, error, nbformat.writes(notebook), result.time, slowest
 
 
 def main(argv=None, repo_root: Path = REPO_ROOT) -> int:
@@ -186,7 +205,7 @@ def main(argv=None, repo_root: Path = REPO_ROOT) -> int:
         # Submitted in order (English first), started in that order as workers come free.
         futures = [pool.submit(execute_one, str(path), timeout) for path in todo]
         for future in as_completed(futures):
-            path, error, text, seconds = future.result()
+            path, error, text, seconds, slowest = future.result()
             name = os.path.relpath(path, repo_root)
             if error is not None:
                 failures.append(name)
@@ -195,7 +214,7 @@ def main(argv=None, repo_root: Path = REPO_ROOT) -> int:
             cache.cache_notebook_bundle(CacheBundleIn(nbformat.reads(text, as_version=4), path,
                                                       data={"execution_seconds": seconds}),
                                         check_validity=False, overwrite=True)
-            print(f"ok     {name} ({seconds:.0f} s)", flush=True)
+            print(f"ok     {name} ({seconds:.0f} s{'; ' + slowest if slowest else ''})", flush=True)
     print(f"{len(todo) - len(failures)} executed, {len(failures)} failed, in {time.time() - start:.0f} s", flush=True)
     if failures:
         print("execute.py: error: %d notebook(s) failed: %s" % (len(failures), ", ".join(failures)), file=sys.stderr)

@@ -87,3 +87,18 @@ def test_every_chinese_chapter_names_its_own_kernel():
     for path in notebooks:
         spec_ = nbformat.read(path, as_version=4).metadata["kernelspec"]
         assert spec_["name"] == "python3" and spec_["display_name"] == KERNELS[path.parent.name], path
+
+
+def test_slowest_cell_is_named_and_the_timings_leave_the_notebook():
+    notebook = nbformat.v4.new_notebook(cells=[
+        nbformat.v4.new_markdown_cell("text"),
+        nbformat.v4.new_code_cell("fast()"),
+        nbformat.v4.new_code_cell("slow()"),
+        nbformat.v4.new_code_cell("never_ran()"),
+    ])
+    for index, (busy, idle) in ((1, ("10:00:00.0", "10:00:02.5")), (2, ("10:00:03.0", "10:05:03.0"))):
+        notebook.cells[index].metadata["execution"] = {"iopub.status.busy": "2026-12-20T%sZ" % busy,
+                                                       "iopub.status.idle": "2026-12-20T%sZ" % idle}
+    assert execute.slowest_cell(notebook) == "slowest cell 2: 300 s"
+    assert all("execution" not in cell.metadata for cell in notebook.cells)
+    assert execute.slowest_cell(notebook) == ""
