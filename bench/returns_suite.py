@@ -20,13 +20,13 @@ deterministic test episodes every 10,000 steps (``steps_per_epoch=10000, num_tes
 * ``smoke``: 2 epochs of 200 steps, one seed, Hopper-v5, with a short random warm-up off-policy; for tests.
 
 The runs go through :func:`spinup_lite.utils.run_utils.run_grids` (an ExperimentGrid per task and family of
-algorithms, task after task, so that a suite stopped part-way has finished whole tasks), incrementally: stop the command at any point and run it again to carry on. Finished runs are
-skipped, interrupted runs continue from their last checkpoint (as ``python -m spinup_lite.run --resume``
-does), and runs that another process is training are left alone. Results go to ``book/data/bench/course/``
-for the course budget (git keeps each run's progress.txt and config.json, so the book plots them and a fresh
-clone skips the finished runs) and to ``data/bench/<budget>/`` for the others, in the usual run folders
-(``ALGO_ENV/ALGO_ENV_sSEED/``). Each training process uses one torch thread
-unless ``OMP_NUM_THREADS`` says otherwise.
+algorithms, task after task, so that a suite stopped part-way has finished whole tasks), incrementally: stop
+the command at any point and run it again to carry on. Finished runs are skipped, interrupted runs continue
+from their last checkpoint (as ``python -m spinup_lite.run --resume`` does), and runs that another process is
+training are left alone. Results go to ``book/data/bench/course/`` for the course budget (git keeps each run's
+progress.txt and config.json, so the book plots them and a fresh clone skips the finished runs) and to
+``data/bench/<budget>/`` for the others, in the usual run folders (``ALGO_ENV/ALGO_ENV_sSEED/``). Each
+training process uses one torch thread unless ``OMP_NUM_THREADS`` says otherwise.
 """
 import argparse
 import os
@@ -110,7 +110,7 @@ def spinup_algorithms():
 
 
 def build_grids(budget, algorithms, envs, seeds=None, epochs=None):
-    """One ExperimentGrid per task and family that has a chosen algorithm, task by task, ready for ``run_grids``.
+    """One ExperimentGrid per task and family that has a chosen algorithm, task by task, for ``run_grids``.
 
     The runs go in that order, so a suite stopped part-way has finished whole tasks (every algorithm, every
     seed) rather than one algorithm on every task: the benchmarks page can only put a task in its aggregate
@@ -131,10 +131,10 @@ def build_grids(budget, algorithms, envs, seeds=None, epochs=None):
 
     from spinup_lite.utils.run_utils import ExperimentGrid
 
+    chosen = {family: [function for fam, function in algorithms.values() if fam == family] for family in FAMILIES}
     grids = []
     for env_id in envs:
-        for family in FAMILIES:
-            functions = [function for fam, function in algorithms.values() if fam == family]
+        for family, functions in chosen.items():
             if not functions:
                 continue
             settings = budget.settings(family)

@@ -31,7 +31,8 @@ What SB3 does not let us match, so stays SB3's: PPO trains the value function in
 the policy, with one optimizer and one learning rate (3e-4; spinup_lite: 80 separate steps at 1e-3, never
 stopped early), and its KL estimate is ``mean((r - 1) - log r)`` rather than ``mean(log pi_old - log pi)``;
 SB3's PPO episodes run on across rollouts, where spinup_lite starts a new episode with every epoch (both
-report only episodes that ended); TD3 has one learning rate for both networks (we give it ``pi_lr``). They take no ``--cpu``.
+report only episodes that ended); TD3 has one learning rate for both networks (we give it ``pi_lr``). They
+take no ``--cpu``.
 
 Interrupted runs continue as spinup_lite's do: after every epoch's row (and, off-policy, once the episode under
 way has ended and SB3 has made its updates for it) the run saves SB3's model with its optimizers
@@ -114,42 +115,36 @@ _BUFFER_ARRAYS = ("observations", "next_observations", "actions", "rewards", "do
 def _save_checkpoint(model, logger, epoch, elapsed):
     """Save the resume point of an SB3 run (module docstring); ``checkpoint.pt`` last, so it never names a file
     that is not complete, and the files of the resume point before it are removed once it is written."""
+    from spinup_lite.utils.logx import _atomic_write
+
     folder = os.path.join(logger.output_dir, "pyt_save")
     os.makedirs(folder, exist_ok=True)
-    writers = {"model_file": ("sb3_model_%d.zip", model.save)}
+    files = {"model_file": "sb3_model_%d.zip" % model.num_timesteps}
+    _atomic_write(os.path.join(folder, files["model_file"]), model.save)
     if getattr(model, "replay_buffer", None) is not None:   # off-policy
-        writers["buffer_file"] = ("sb3_buffer_%d.npz", lambda path: _save_buffer(model.replay_buffer, path))
-    files = {}
-    for key, (pattern, write) in writers.items():
-        files[key] = pattern % model.num_timesteps
-        temporary = os.path.join(folder, "tmp_" + files[key])   # a crash mid-write leaves no half file
-        write(temporary)
-        os.replace(temporary, os.path.join(folder, files[key]))
+        files["buffer_file"] = "sb3_buffer_%d.npz" % model.num_timesteps
+        _atomic_write(os.path.join(folder, files["buffer_file"]),
+                      lambda path: _save_buffer(model.replay_buffer, path))
     logger.save_checkpoint(dict(epoch=epoch, elapsed=elapsed, **files))
     for name in os.listdir(folder):
-        if name.startswith(("sb3_", "tmp_sb3_")) and name not in files.values():
+        if name.startswith("sb3_") and name not in files.values():   # older resume points, crashed writes
             os.remove(os.path.join(folder, name))
 
 
 def _model(model_class, logger, seed, env, **make):
     """``(model, state)``: a new ``model_class(**make)``, or, when ``logger`` resumes a run, the model (and
     replay buffer) of its checkpoint, with the checkpoint's random states kept (SB3's load reseeds them)."""
-    import random
-
-    import numpy as np
-    import torch
+    from spinup_lite.utils.logx import _rng_state, _set_rng_state
 
     state = logger.load_checkpoint()
     if state is None:
         return model_class(env=env, seed=seed, device="cpu", verbose=0, **make), None
-    kept = random.getstate(), np.random.get_state(), torch.get_rng_state()
+    kept = _rng_state()
     folder = os.path.join(logger.output_dir, "pyt_save")
     model = model_class.load(os.path.join(folder, state["model_file"]), env=env, device="cpu")
     if "buffer_file" in state:
         _load_buffer(model.replay_buffer, os.path.join(folder, state["buffer_file"]))
-    random.setstate(kept[0])
-    np.random.set_state(kept[1])
-    torch.set_rng_state(kept[2])
+    _set_rng_state(kept)
     model.env.seed(seed + model.num_timesteps)
     model.action_space.seed(seed + model.num_timesteps)
     return model, state

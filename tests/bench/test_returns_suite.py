@@ -162,7 +162,7 @@ def test_sb3_runs_write_progress_in_our_format_and_continue_from_their_checkpoin
         run_dir = osp.join(data_dir, "%s_pendulum-v1" % algo, "%s_pendulum-v1_s0" % algo)
         saved = sorted(os.listdir(osp.join(run_dir, "pyt_save")))
         expected = ["checkpoint.pt", "sb3_model_200.zip"]
-        if family == suite.OFF_POLICY:   # its 100 random warm-up steps and the updates after them
+        if family == suite.OFF_POLICY:   # off-policy runs also keep their replay buffer
             expected.insert(1, "sb3_buffer_200.npz")
             with numpy.load(osp.join(run_dir, "pyt_save", "sb3_buffer_200.npz")) as buffer:
                 # stopped at its last epoch, SB3 stores no transition of the step that ended it
