@@ -151,26 +151,40 @@ def slowest_cell(notebook) -> str:
 
 def execute_one(path: str, timeout: int) -> tuple[str, str | None, str, float, str]:
     """Run one notebook top to bottom in its own folder. Returns (path, error text or None, the executed
-    notebook as JSON, seconds, which cell took longest: see :func:`slowest_cell`)."""
-    from jupyter_cache.executors.utils import single_nb_execution
+    notebook as JSON, seconds, which cell took longest: see :func:`slowest_cell`).
+
+    nbclient runs without its stand-in for ipywidgets' ``Output`` widget (``widget_registry`` emptied), so
+    what an ``interact`` cell draws lands in the cell's own outputs, and the static page shows the figure
+    for the controls' default values. The stand-in also sent a message back to the kernel on the shell
+    socket for every output it captured, while nbclient was waiting on that same socket for the cell's
+    reply; now and then that wait missed the reply and sat until its timeout ran out (300 s of nothing,
+    seen on the two pages with ``interact``), after which the notebook went on as if nothing had happened.
+    """
+    from nbclient import NotebookClient
+    from nbclient.exceptions import CellExecutionError, CellTimeoutError
 
     notebook = nbformat.read(path, as_version=4)
+    client = NotebookClient(notebook, timeout=timeout, allow_errors=False, record_timing=True,
+                            resources={"metadata": {"path": str(Path(path).parent)}})
+    client.widget_registry = {}  # set in __init__, not a trait: see the docstring
+    error, start = None, time.time()
     # The kernel writes to this process's stderr; keep what it says but its notice about local TCP, which
     # every kernel prints once and which says nothing about the page.
     with tempfile.TemporaryFile(mode="w+") as kernel_stderr:
         saved = os.dup(2)
         os.dup2(kernel_stderr.fileno(), 2)
         try:
-            result = single_nb_execution(notebook, cwd=str(Path(path).parent), timeout=timeout,
-                                         allow_errors=False, meta_override=True, record_timing=True)
+            client.execute()
+        except (CellExecutionError, CellTimeoutError) as err:
+            error = str(err) or repr(err)
         finally:
             os.dup2(saved, 2)
             os.close(saved)
         kernel_stderr.seek(0)
         sys.stderr.write("".join(line for line in kernel_stderr if KERNEL_NOTICE not in line))
-    error = None if result.err is None else (result.exc_string or repr(result.err))
+    seconds = time.time() - start
     slowest = slowest_cell(notebook)
-    return path, error, nbformat.writes(notebook), result.time, slowest
+    return path, error, nbformat.writes(notebook), seconds, slowest
 
 
 def main(argv=None, repo_root: Path = REPO_ROOT) -> int:

@@ -102,3 +102,19 @@ def test_slowest_cell_is_named_and_the_timings_leave_the_notebook():
     assert execute.slowest_cell(notebook) == "slowest cell 2: 300 s"
     assert all("execution" not in cell.metadata for cell in notebook.cells)
     assert execute.slowest_cell(notebook) == ""
+
+
+def test_an_interact_cell_keeps_its_figure_in_the_cell_outputs(tmp_path):
+    """The static page shows what ``interact`` draws for the default values, and nbclient's stand-in for the
+    Output widget (which talks back to the kernel while the cell runs) is not used: see execute_one."""
+    code = ("import ipywidgets as widgets\nimport matplotlib.pyplot as plt\n\n\n"
+            "def draw(gamma):\n    plt.plot([0, 1], [0, gamma])\n    plt.show()\n\n\n"
+            "widgets.interact(draw, gamma=widgets.FloatSlider(value=0.5, min=0.0, max=1.0));")
+    make_course(tmp_path, code=code)
+    execute.prepare_environment()
+    path, error, text, seconds, _ = execute.execute_one(str(tmp_path / "notebooks" / "en" / "page.ipynb"), 60)
+    assert error is None, error
+    outputs = nbformat.reads(text, as_version=4).cells[1].outputs
+    kinds = [key for output in outputs for key in output.get("data", {})]
+    assert "image/png" in kinds and "application/vnd.jupyter.widget-view+json" in kinds, kinds
+    assert 0 < seconds < 60
