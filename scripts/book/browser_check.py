@@ -292,10 +292,12 @@ def check_page(driver: WebDriver, base_url: str, language: str, name: str, timeo
 
 
 def check_twin_link(driver: WebDriver, base_url: str, language: str, name: str, timeout: float) -> None:
-    """From a chapter page, click the language link and check we land on its twin."""
+    """From a chapter page, click the language link and check we land on its twin. The page is opened only
+    if the browser is not on it already (after :func:`check_page`, it is: one page load fewer per page)."""
     twin = LANGUAGES[language]["twin"]
     page, twin_page = f"book/{language}/{name}.html", f"book/{twin}/{name}.html"
-    driver.open(f"{base_url}/{page}")
+    if urlsplit(driver.current_url()).path != f"/{page}":
+        driver.open(f"{base_url}/{page}")
     driver.wait_for("return document.readyState === 'complete'", timeout, f"{page} to load")
     driver.click(".twin-language-link a")
     driver.wait_for(
