@@ -16,7 +16,7 @@ workers="${PYTEST_WORKERS:-2}"
 step() { printf '\n==== %s\n' "$*"; }
 
 step "unit, learning and bilingual tests"
-python -m pytest tests -n "$workers" -p no:cacheprovider
+python -m pytest tests -n "$workers" -p no:cacheprovider --durations=15  # the slowest tests, to keep CI time in view
 
 step "notebooks, executed once per language"
 python scripts/book/execute.py --workers "$workers"
