@@ -164,7 +164,10 @@ def execute_one(path: str, timeout: int) -> tuple[str, str | None, str, float, s
     from nbclient.exceptions import CellExecutionError, CellTimeoutError
 
     notebook = nbformat.read(path, as_version=4)
-    client = NotebookClient(notebook, timeout=timeout, allow_errors=False, record_timing=True,
+    # A notebook's own metadata may override the two settings, as jupyter-cache's executor allowed before.
+    overrides = notebook.metadata.get("execution", {})
+    client = NotebookClient(notebook, timeout=overrides.get("timeout", timeout),
+                            allow_errors=overrides.get("allow_errors", False), record_timing=True,
                             resources={"metadata": {"path": str(Path(path).parent)}})
     client.widget_registry = {}  # set in __init__, not a trait: see the docstring
     error, start = None, time.time()

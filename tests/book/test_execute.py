@@ -118,3 +118,14 @@ def test_an_interact_cell_keeps_its_figure_in_the_cell_outputs(tmp_path):
     kinds = [key for output in outputs for key in output.get("data", {})]
     assert "image/png" in kinds and "application/vnd.jupyter.widget-view+json" in kinds, kinds
     assert 0 < seconds < 60
+
+
+def test_a_notebooks_own_execution_metadata_overrides_the_settings(tmp_path):
+    make_course(tmp_path, code="import time\ntime.sleep(3)")
+    path = tmp_path / "notebooks" / "en" / "page.ipynb"
+    notebook = nbformat.read(path, as_version=4)
+    notebook.metadata["execution"] = {"timeout": 1}
+    nbformat.write(notebook, path)
+    execute.prepare_environment()
+    _, error, _, _, _ = execute.execute_one(str(path), 60)
+    assert error is not None and "1 seconds" in error, error
