@@ -249,6 +249,10 @@ def sb3_ppo(env_fn, ac_kwargs=dict(), seed=0, steps_per_epoch=4000, epochs=50, g
 
 def _learn(model, total_steps, callback):
     """Train ``model`` until it has made ``total_steps`` steps in all (a resumed one only those it has left)."""
+    from stable_baselines3.common.logger import Logger
+
+    # SB3's own logger would make an empty folder under /tmp at every learn(); ours writes the progress file.
+    model.set_logger(Logger(folder=None, output_formats=[]))
     model.learn(total_timesteps=total_steps - model.num_timesteps, callback=callback, reset_num_timesteps=False)
 
 

@@ -156,7 +156,10 @@ def test_sb3_runs_write_progress_in_our_format_and_continue_from_their_checkpoin
     data_dir = str(tmp_path / "bench")
     command = _command(SB3_SUITE, "--budget", "smoke", "--envs", "Pendulum-v1", "--data_dir", data_dir)
     runs = [("sb3-ppo", suite.ON_POLICY, 0), ("sb3-sac", suite.OFF_POLICY, 1), ("sb3-td3", suite.OFF_POLICY, 1)]
-    first = subprocess.run(command + ["--epochs", "1"], capture_output=True, text=True, env=_env())
+    temp = tmp_path / "tmp"   # the runs' temporary folder, to see that SB3 leaves nothing behind in it
+    temp.mkdir()
+    env = dict(_env(), TMPDIR=str(temp))
+    first = subprocess.run(command + ["--epochs", "1"], capture_output=True, text=True, env=env)
     assert first.returncode == 0, first.stdout[-2000:] + first.stderr[-2000:]
     for algo, family, _ in runs:
         run_dir = osp.join(data_dir, "%s_pendulum-v1" % algo, "%s_pendulum-v1_s0" % algo)
@@ -170,9 +173,10 @@ def test_sb3_runs_write_progress_in_our_format_and_continue_from_their_checkpoin
         assert saved == expected, (algo, saved)
         assert run_state(run_dir, 2)[:2] == ("partial", 1)
 
-    result = subprocess.run(command, capture_output=True, text=True, env=_env())
+    result = subprocess.run(command, capture_output=True, text=True, env=env)
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
     assert result.stdout.count("continued from its checkpoint") == 3, result.stdout[-3000:]
+    assert not [name for name in os.listdir(temp) if name.startswith("SB3-")]   # SB3's logger stayed off
     for algo, family, first_epoch in runs:
         name = "%s_pendulum-v1" % algo
         run_dir = osp.join(data_dir, name, name + "_s0")
