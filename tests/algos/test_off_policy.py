@@ -251,7 +251,7 @@ def test_discrete_action_space_is_a_user_error(algo, tmp_path):
 
 
 def test_asymmetric_action_bounds_are_a_user_error():
-    space = spaces.Box(low=np.array([0.0]), high=np.array([1.0]), dtype=np.float32)
+    space = spaces.Box(low=np.array([0.0], dtype=np.float32), high=np.array([1.0], dtype=np.float32), dtype=np.float32)
     with pytest.raises(UserError, match="RescaleAction"):
         off_policy.check_action_space(space, "SAC")
 
