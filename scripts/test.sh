@@ -13,10 +13,11 @@ export MUJOCO_GL="${MUJOCO_GL:-egl}"
 export OMP_NUM_THREADS="${OMP_NUM_THREADS:-1}"
 workers="${PYTEST_WORKERS:-2}"
 
-step() { printf '\n==== %s\n' "$*"; }
+# Each step's start prints the seconds since the script began, to keep CI's 20-minute budget in view.
+step() { printf '\n==== [%4d s] %s\n' "$SECONDS" "$*"; }
 
 step "unit, learning and bilingual tests"
-python -m pytest tests -n "$workers" -p no:cacheprovider --durations=15  # the slowest tests, to keep CI time in view
+python -m pytest tests -n "$workers" --dist worksteal -p no:cacheprovider --durations=15  # the slowest tests, to keep CI time in view
 
 step "notebooks, executed once per language"
 python scripts/book/execute.py --workers "$workers"
@@ -26,3 +27,5 @@ scripts/book/build.sh
 
 step "browser check of the built site"
 python scripts/book/browser_check.py
+
+step "all checks passed"

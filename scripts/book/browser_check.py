@@ -18,6 +18,7 @@ Run after `make book`:  python scripts/book/browser_check.py  (or `make browser-
    - the page fetched nothing from another host;
    - clicking the language link lands on the twin page, in the other language.
    At least one page per language must have rendered math and a plot, so the check cannot pass vacuously.
+   The two languages are checked at the same time, in two Chromium sessions.
 
 Exits 0 when everything holds, otherwise prints every failure and exits 1.
 Needs: `apt-get install chromium chromium-driver`.
@@ -36,6 +37,7 @@ import tempfile
 import time
 import urllib.error
 import urllib.request
+from concurrent.futures import ThreadPoolExecutor
 from html.parser import HTMLParser
 from pathlib import Path
 from urllib.parse import unquote, urljoin, urlsplit
@@ -354,7 +356,38 @@ def stop(process: subprocess.Popen) -> None:
             process.wait()
 
 
+def check_language(driver_url: str, chromium: str, base_url: str, language: str, names: list[str],
+                   timeout: float) -> tuple[dict, list[str], list[str]]:
+    """Every chapter of one language in a browser session of its own. Returns (the page states by name, the
+    problems, the report lines in page order)."""
+    driver = WebDriver(driver_url)
+    # Removed only after Chromium has quit (it keeps writing to its profile until then).
+    profile = tempfile.mkdtemp(prefix=f"browser-check-{language}-")
+    states, problems, lines = {}, [], []
+    try:
+        driver.start(chromium, profile)
+        for name in names:
+            try:
+                states[name] = check_page(driver, base_url, language, name, timeout)
+                check_twin_link(driver, base_url, language, name, timeout)
+                state = states[name]
+                lines.append(f"ok   book/{language}/{name}.html: math {state['math']}, images {state['images']} "
+                             f"(GIFs {state['gifs']}), algorithm boxes {state['algorithmBoxes']}, "
+                             f"copy buttons {state['copyButtons']}, sidebar in its language, language link works")
+            except CheckFailed as failure:
+                problems.append(str(failure))
+                lines.append(f"FAIL {failure}")
+    except CheckFailed as failure:
+        problems.append(str(failure))
+    finally:
+        driver.quit()
+        shutil.rmtree(profile, ignore_errors=True)
+    return states, problems, lines
+
+
 def browser_checks(site: Path, timeout: float) -> list[str]:
+    """The browser part (see the module docstring). The two languages are checked at the same time, each in
+    its own Chromium session (a page spends most of its time typesetting math on one core)."""
     chapters = {lang: sorted(p.stem for p in (REPO_ROOT / "book" / lang).glob("*.md")) for lang in LANGUAGES}
     if chapters["en"] != chapters["zh"]:
         return [f"book/en and book/zh hold different chapters: {chapters}"]
@@ -365,31 +398,24 @@ def browser_checks(site: Path, timeout: float) -> list[str]:
     problems = []
     http_port, driver_port = free_port(), free_port()
     base_url = f"http://127.0.0.1:{http_port}"
+    driver_url = f"http://127.0.0.1:{driver_port}"
     quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
-    server = subprocess.Popen(
+    server = subprocess.Popen(   # http.server answers each request in a thread of its own
         [sys.executable, "-m", "http.server", str(http_port), "--bind", "127.0.0.1", "--directory", str(site)], **quiet
     )
     chromedriver_process = subprocess.Popen([chromedriver, f"--port={driver_port}"], **quiet)
-    driver = WebDriver(f"http://127.0.0.1:{driver_port}")
-    # Removed only after Chromium has quit (it keeps writing to its profile until then).
-    profile = tempfile.mkdtemp(prefix="browser-check-")
     try:
         wait_for_http(f"{base_url}/index.html", 30, "the local web server")
-        wait_for_http(f"http://127.0.0.1:{driver_port}/status", 30, "chromedriver")
-        driver.start(chromium, profile)
+        wait_for_http(f"{driver_url}/status", 30, "chromedriver")
+        with ThreadPoolExecutor(max_workers=len(LANGUAGES)) as pool:
+            futures = {language: pool.submit(check_language, driver_url, chromium, base_url, language, names, timeout)
+                       for language in LANGUAGES}
+            results = {language: future.result() for language, future in futures.items()}
         states = {}
-        for language in LANGUAGES:
-            for name in names:
-                try:
-                    states[language, name] = check_page(driver, base_url, language, name, timeout)
-                    check_twin_link(driver, base_url, language, name, timeout)
-                    state = states[language, name]
-                    print(f"ok   book/{language}/{name}.html: math {state['math']}, images {state['images']} "
-                          f"(GIFs {state['gifs']}), algorithm boxes {state['algorithmBoxes']}, "
-                          f"copy buttons {state['copyButtons']}, sidebar in its language, language link works")
-                except CheckFailed as failure:
-                    problems.append(str(failure))
-                    print(f"FAIL {failure}")
+        for language, (language_states, language_problems, lines) in results.items():
+            print("\n".join(lines))
+            problems += language_problems
+            states.update({(language, name): state for name, state in language_states.items()})
         for name in names:
             if ("en", name) in states and ("zh", name) in states:
                 en_images, zh_images = states["en", name]["images"], states["zh", name]["images"]
@@ -404,10 +430,8 @@ def browser_checks(site: Path, timeout: float) -> list[str]:
     except CheckFailed as failure:
         problems.append(str(failure))
     finally:
-        driver.quit()
         stop(chromedriver_process)
         stop(server)
-        shutil.rmtree(profile, ignore_errors=True)
     return problems
 
 
