@@ -24,13 +24,11 @@ export PATH := $(abspath $(VENV))/bin:$(PATH)
 
 setup: $(VENV)/.setup-done
 
-# --no-compile: pip would byte-compile all ~15,000 Python files it installs (80 s here); Python compiles
-# the few thousand a course program imports on first use instead.
 $(VENV)/.setup-done: requirements.txt pyproject.toml scripts/system_deps.sh
 	scripts/system_deps.sh
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/python -m pip install --quiet --upgrade pip
-	$(VENV)/bin/python -m pip install --quiet --no-compile -r requirements.txt
+	$(VENV)/bin/python -m pip install --quiet -r requirements.txt
 	$(VENV)/bin/python -m pip install --quiet --no-deps -e .
 	touch $@
 
