@@ -27,6 +27,7 @@ import os
 import shutil
 import sys
 import tempfile
+import unicodedata
 from pathlib import Path
 from typing import Callable
 
@@ -45,6 +46,47 @@ def language() -> str:
 def tr(en: str, zh: str) -> str:
     """The text for the page's language: ``tr("return", "回报")``."""
     return zh if language() == "zh" else en
+
+
+def display_width(text) -> int:
+    """How many terminal columns ``str(text)`` takes in a monospaced font: two for each wide or full-width
+    character (Han characters, full-width punctuation such as ``，`` and ``（``), one for everything else.
+    ``len()`` counts characters, so a table padded with it loses its columns as soon as a cell holds Chinese."""
+    return sum(2 if unicodedata.east_asian_width(ch) in "WF" else 1 for ch in str(text))
+
+
+def pad(text, width: int, align: str = "<") -> str:
+    """``str(text)`` padded with spaces to ``width`` display columns (see :func:`display_width`):
+    ``align`` is ``"<"`` (left), ``">"`` (right) or ``"^"`` (centre), as in a format spec. Text wider than
+    ``width`` is returned whole, never cut."""
+    if align not in ("<", ">", "^"):
+        raise ValueError(f"pad: align must be '<', '>' or '^', not {align!r}")
+    text = str(text)
+    gap = max(0, width - display_width(text))
+    if align == "<":
+        return text + " " * gap
+    if align == ">":
+        return " " * gap + text
+    return " " * (gap // 2) + text + " " * (gap - gap // 2)
+
+
+def format_table(rows, align=None, sep: str = "  ") -> str:
+    """Rows of cells (the first row may be the header) as aligned text: each column as wide as its widest
+    cell in display columns, so that English and Chinese cells line up alike. ``align`` is one character per
+    column (``"<"``, ``">"``, ``"^"``; default: left for the first column, right for the others). Cells are
+    formatted with ``str()``: format numbers before passing them in. Returns the lines joined by newlines,
+    without trailing spaces."""
+    rows = [[str(cell) for cell in row] for row in rows]
+    if not rows:
+        return ""
+    columns = max(len(row) for row in rows)
+    rows = [row + [""] * (columns - len(row)) for row in rows]
+    align = align or "<" + ">" * (columns - 1)
+    if len(align) != columns:
+        raise ValueError(f"format_table: align has {len(align)} characters for {columns} columns")
+    widths = [max(display_width(row[i]) for row in rows) for i in range(columns)]
+    return "\n".join(sep.join(pad(cell, widths[i], align[i]) for i, cell in enumerate(row)).rstrip()
+                     for row in rows)
 
 
 def use_cjk_font() -> None:

@@ -94,3 +94,32 @@ def test_offline_player_loads_nothing_from_another_host():
     assert "font-awesome" in animation.to_jshtml(), "matplotlib's player no longer uses the CDN icons"
     assert "://" not in html.split("<img", 1)[0] and "font-awesome" not in html
     assert "\u25b6" in html and 'class="fa' not in html  # the play button as a Unicode symbol
+
+
+def test_display_width_counts_han_and_full_width_punctuation_as_two_columns():
+    assert book.display_width("ppo") == 3
+    assert book.display_width("同轨") == 4
+    assert book.display_width("算法（a）") == 9
+    assert book.display_width(12.5) == 4
+
+
+def test_pad_aligns_by_display_width_and_never_cuts():
+    assert book.pad("同轨", 6) == "同轨  "
+    assert book.pad("同轨", 6, ">") == "  同轨"
+    assert book.pad("同", 5, "^") == " 同  "
+    assert book.pad("太长的文字", 4) == "太长的文字"
+    with pytest.raises(ValueError, match="align"):
+        book.pad("x", 3, "=")
+
+
+def test_format_table_lines_up_chinese_and_english_cells():
+    table = book.format_table([("算法", "类别", "epochs"), ("ppo", "同轨", 50), ("sac", "off-policy", 100)])
+    lines = table.split("\n")
+    assert lines == ["算法  类别        epochs",
+                     "ppo   同轨            50",
+                     "sac   off-policy     100"]
+    # every column ends at the same display column on every line
+    assert len({book.display_width(line) for line in lines}) == 1
+    assert book.format_table([("a", "b")], align="<<") == "a  b"
+    with pytest.raises(ValueError, match="align"):
+        book.format_table([("a", "b")], align="<")
