@@ -8,7 +8,8 @@
 #   make notebooks       regenerate notebooks/en/*.ipynb and notebooks/zh/*.ipynb from book/ (no outputs)
 #   make browser-check   open the built site in headless Chromium and check it (run `make book` first)
 #
-# The cells run once per language (scripts/book/execute.py, into the build's jupyter-cache), and again only
+# The cells run once per language (nbval under pytest: scripts/book/nbval_cache.py keeps their outputs in the
+# build's jupyter-cache), and again only
 # when a page or the code it depends on changes; the pages' training runs are kept in data/book/ and
 # reused while spinup_lite's code is unchanged (spinup_lite.book.train_once).
 

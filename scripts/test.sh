@@ -1,31 +1,53 @@
 #!/usr/bin/env bash
 # Everything CI checks, in order (run through `make test`, which sets up the environment first):
 #   1. the package's tests, the bilingual/pairing checks and the autograder tests (pytest, 2 workers)
-#   2. every notebook under notebooks/ executed top to bottom in its own folder, once per language, into
-#      the build's jupyter-cache (scripts/book/execute.py; any cell error fails)
-#   3. the book build, which reads the outputs from that cache (any warning fails)
+#   2. every notebook under notebooks/, executed top to bottom in its own folder once per language by nbval
+#      under pytest (one test item per code cell; any cell error fails), its outputs kept in the build's
+#      jupyter-cache (scripts/book/nbval_cache.py); in the same session, every exercise's reference solution
+#      graded at full marks and every template at zero (exercises/test_exercises.py)
+#   3. the book build, which reads the outputs from that cache and executes nothing (any warning fails)
 #   4. a headless-browser check of the built site
+# At the end (or at the first failure) one line gives every phase's time, so a regression shows in each log.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export MUJOCO_GL="${MUJOCO_GL:-egl}"
-# One OpenMP/torch thread per process: the course's networks are small, pytest and execute.py run two processes
-# at once on a 2-core machine, and two threads each made training up to ten times slower (spin-waiting).
+# One OpenMP/torch thread per process: the course's networks are small, pytest runs two processes at once on
+# a 2-core machine, and two threads each made training up to ten times slower (spin-waiting).
 export OMP_NUM_THREADS="${OMP_NUM_THREADS:-1}"
 workers="${PYTEST_WORKERS:-2}"
+timeout="$(python -c 'import yaml; print((yaml.safe_load(open("_config.yml"))["execute"] or {}).get("timeout", 300))')"
 
-# Each step's start prints the seconds since the script began, to keep CI's 20-minute budget in view.
-step() { printf '\n==== [%4d s] %s\n' "$SECONDS" "$*"; }
+phases=()
+phase_name=""
+phase_start=$SECONDS
+# Each phase's start prints the seconds since the script began, to keep CI's 20-minute budget in view.
+step() {
+    [[ -n "$phase_name" ]] && phases+=("$phase_name $((SECONDS - phase_start)) s")
+    phase_name="$1"
+    phase_start=$SECONDS
+    printf '\n==== [%4d s] %s\n' "$SECONDS" "$2"
+}
+summary() {
+    local status=$? failed="" joined
+    [[ $status -ne 0 ]] && failed=" (failed)"
+    [[ -n "$phase_name" ]] && phases+=("$phase_name $((SECONDS - phase_start)) s$failed")
+    joined=$(printf ' | %s' "${phases[@]}")
+    printf '\n==== phases: %s | total %d s\n' "${joined:3}" "$SECONDS"
+}
+trap summary EXIT
 
-step "unit, learning and bilingual tests"
-python -m pytest tests -n "$workers" --dist worksteal -p no:cacheprovider --durations=15  # the slowest tests, to keep CI time in view
+step pytest "unit, learning and bilingual tests"
+python -m pytest tests -n "$workers" --dist worksteal -p no:cacheprovider --durations=20
 
-step "notebooks, executed once per language"
-python scripts/book/execute.py --workers "$workers"
+step notebooks "notebooks (nbval, once per language) and the exercises' reference solutions and templates"
+python -m pytest notebooks exercises --nbval-lax --nbval-current-env --nbval-cell-timeout="$timeout" \
+    -n "$workers" --dist loadfile --no-loadscope-reorder -p no:cacheprovider --durations=10
 
-step "book build"
+step build "book build"
 scripts/book/build.sh
 
-step "browser check of the built site"
+step browser "browser check of the built site"
 python scripts/book/browser_check.py
 
-step "all checks passed"
+step done "all checks passed"
+phase_name=""

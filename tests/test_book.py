@@ -113,7 +113,8 @@ def test_pad_aligns_by_display_width_and_never_cuts():
 
 
 def test_format_table_lines_up_chinese_and_english_cells():
-    table = book.format_table([("算法", "类别", "epochs"), ("ppo", "同轨", 50), ("sac", "off-policy", 100)])
+    table = book.format_table([("算法", "类别", "epochs"), ("ppo", "同轨", 50), ("sac", "off-policy", 100)],
+                              align="<<>")
     lines = table.split("\n")
     assert lines == ["算法  类别        epochs",
                      "ppo   同轨            50",
@@ -121,5 +122,7 @@ def test_format_table_lines_up_chinese_and_english_cells():
     # every column ends at the same display column on every line
     assert len({book.display_width(line) for line in lines}) == 1
     assert book.format_table([("a", "b")], align="<<") == "a  b"
+    # by default the first column is left-aligned and the others right-aligned (numbers)
+    assert book.format_table([("类别", "n"), ("a", 10)]) == "类别   n\na     10"
     with pytest.raises(ValueError, match="align"):
         book.format_table([("a", "b")], align="<")

@@ -1,8 +1,15 @@
-"""scripts/book/execute.py: every notebook runs once per language, in its own folder, into the jupyter-cache
-that the book build reads; the build's lookup of a zh page finds the zh outputs, not the en ones."""
+"""The notebook phase: nbval executes every notebook once per language, in its own folder, and
+scripts/book/nbval_cache.py puts what it executed into the jupyter-cache that the book build reads; the
+build's lookup of a zh page finds the zh outputs, not the en ones; unchanged notebooks are not executed
+again; a failing cell fails the run with pytest's report naming the notebook and the cell.
+
+Each test runs pytest in a subprocess on a small course made in a temporary folder (the real command line,
+with the plugin loaded by ``-p`` as the repository's conftest.py loads it)."""
 from __future__ import annotations
 
 import importlib.util
+import os
+import subprocess
 import sys
 from pathlib import Path
 
@@ -12,19 +19,22 @@ from jupyter_cache import get_cache
 from myst_nb.core.read import read_myst_markdown_notebook
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
-spec = importlib.util.spec_from_file_location("book_execute", REPO_ROOT / "scripts" / "book" / "execute.py")
+SCRIPTS = REPO_ROOT / "scripts" / "book"
+spec = importlib.util.spec_from_file_location("book_execute", SCRIPTS / "execute.py")
 execute = importlib.util.module_from_spec(spec)
-sys.modules["book_execute"] = execute   # the worker processes find execute_one by its module's name
 spec.loader.exec_module(execute)
+import nbval_cache  # noqa: E402  (scripts/book is on sys.path: execute.py puts it there)
 
 KERNELS = {"en": "Python 3", "zh": "Python 3 (zh)"}
-CODE = "from pathlib import Path\nprint('ran in', Path.cwd().name)"
+# Each execution of the page appends a line to runs.txt beside the course, so a test can count them.
+CODE = "from pathlib import Path\nprint('ran in', Path.cwd().name)\nwith open('../../runs.txt', 'a') as f:\n" \
+       "    f.write(Path.cwd().name + '\\n')"
 
 
 def page(language: str, code: str) -> str:
     return ("---\njupytext:\n  text_representation:\n    extension: .md\n    format_name: myst\n"
             f"kernelspec:\n  display_name: {KERNELS[language]}\n  language: python\n  name: python3\n---\n\n"
-            f"# A page\n\n```{{code-cell}} ipython3\n{code}\n```\n")
+            f"# A page\n\n```{{code-cell}} ipython3\n{code}\n```\n\n```{{code-cell}} ipython3\nprint('second cell')\n```\n")
 
 
 def make_course(root: Path, code: str = CODE, kernels=KERNELS) -> None:
@@ -40,92 +50,110 @@ def make_course(root: Path, code: str = CODE, kernels=KERNELS) -> None:
         nbformat.write(read_myst_markdown_notebook(text), root / "notebooks" / language / "page.ipynb")
 
 
+def run_notebooks(root: Path, *extra: str, folder: str = "notebooks") -> subprocess.CompletedProcess:
+    """The command scripts/test.sh runs, on the notebooks under ``root / folder``."""
+    command = execute.pytest_command([root / folder], workers=1, timeout=60)
+    command[3:3] = ["-p", "nbval_cache", "--rootdir", str(root)]
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(SCRIPTS), os.environ.get("PYTHONPATH", "")]))
+    return subprocess.run(command + list(extra), cwd=root, capture_output=True, text=True, env=env, timeout=300)
+
+
 def printed(notebook) -> str:
     return "".join(output.get("text", "") for cell in notebook.cells if cell.cell_type == "code"
                    for output in cell.outputs)
 
 
-def test_each_language_runs_once_in_its_folder_and_the_build_finds_its_own_outputs(tmp_path, capsys):
+def test_each_language_runs_once_in_its_folder_and_the_build_finds_its_own_outputs(tmp_path):
     make_course(tmp_path)
-    assert execute.main(["--workers", "2"], repo_root=tmp_path) == 0
-    assert "0 notebook(s) already in the cache, 2 to execute" in capsys.readouterr().out
+    result = run_notebooks(tmp_path)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "4 passed" in result.stdout, result.stdout   # two cells in each of two notebooks
     cache = get_cache(str(tmp_path / "_build" / ".jupyter_cache"))
     assert len(cache.list_cache_records()) == 2
     # What myst-nb does for a page in cache mode: read the Markdown, match it, merge the cached outputs.
     for language in ("en", "zh"):
         source = read_myst_markdown_notebook((tmp_path / "book" / language / "page.md").read_text())
         _, merged = cache.merge_match_into_notebook(source)
-        assert printed(merged) == f"ran in {language}\n"
-    # Nothing runs again while neither the notebooks nor the package change ...
-    assert execute.main([], repo_root=tmp_path) == 0
-    assert "2 notebook(s) already in the cache, 0 to execute" in capsys.readouterr().out
-    # ... and everything does once the package's code changes: outputs of older code are never served.
+        assert printed(merged) == f"ran in {language}\nsecond cell\n"
+        assert [cell.execution_count for cell in merged.cells if cell.cell_type == "code"] == [1, 2]
+    assert "2 notebook(s) executed" in result.stdout
+
+
+def test_a_second_run_with_unchanged_code_executes_nothing_and_changed_code_runs_again(tmp_path):
+    make_course(tmp_path)
+    assert run_notebooks(tmp_path).returncode == 0
+    runs = tmp_path / "runs.txt"
+    assert runs.read_text().split() == ["en", "zh"]
+    again = run_notebooks(tmp_path)
+    assert again.returncode == execute.NO_TESTS_RAN, again.stdout
+    assert "4 deselected" in again.stdout and "2 notebook(s) unchanged since they last ran" in again.stdout
+    assert runs.read_text().split() == ["en", "zh"]          # no kernel ran any cell
+    # --nbval-rerun executes anyway, and a change to the package empties the cache: outputs of older code
+    # are never served.
+    assert run_notebooks(tmp_path, "--nbval-rerun").returncode == 0
+    assert runs.read_text().split() == ["en", "zh"] * 2
     (tmp_path / "spinup_lite" / "code.py").write_text("VERSION = 2\n")
-    assert execute.main([], repo_root=tmp_path) == 0
-    assert "0 notebook(s) already in the cache, 2 to execute" in capsys.readouterr().out
+    assert run_notebooks(tmp_path).returncode == 0
+    assert runs.read_text().split() == ["en", "zh"] * 3
 
 
-def test_a_failing_cell_fails_the_command_with_its_error_and_is_not_cached(tmp_path, capsys):
+def test_a_failing_cell_fails_the_run_naming_notebook_and_cell_and_nothing_is_cached(tmp_path):
     make_course(tmp_path, code="raise RuntimeError('this page is broken')")
-    assert execute.main(["--workers", "1"], repo_root=tmp_path) == 1
-    captured = capsys.readouterr()
-    assert "this page is broken" in captured.out and "2 notebook(s) failed" in captured.err
+    result = run_notebooks(tmp_path)
+    assert result.returncode == 1
+    assert "FAILED notebooks/en/page.ipynb::Cell 0" in result.stdout, result.stdout
+    assert "FAILED notebooks/zh/page.ipynb::Cell 0" in result.stdout
+    assert "this page is broken" in result.stdout
+    # The cell after the broken one is skipped, not run against a half-executed kernel.
+    assert "2 failed" in result.stdout and "2 skipped" in result.stdout, result.stdout
     assert get_cache(str(tmp_path / "_build" / ".jupyter_cache")).list_cache_records() == []
 
 
 def test_twins_with_the_same_kernelspec_are_refused(tmp_path):
     make_course(tmp_path, kernels={"en": "Python 3", "zh": "Python 3"})
-    with pytest.raises(SystemExit, match="same kernelspec.*Python 3 \\(zh\\)"):
-        execute.main([], repo_root=tmp_path)
+    result = run_notebooks(tmp_path)
+    assert result.returncode == 4   # pytest's usage error
+    assert "same kernelspec" in result.stderr and "Python 3 (zh)" in result.stderr, result.stderr
+    assert not (tmp_path / "runs.txt").exists()
+
+
+def test_an_interact_cell_keeps_its_figure_in_the_cell_outputs(tmp_path):
+    """The static page shows what ``interact`` draws for the default values (nbval has no front end for
+    the Output widget, so what the widget captures stays in the cell's own outputs)."""
+    code = ("import ipywidgets as widgets\nimport matplotlib.pyplot as plt\n\n\n"
+            "def draw(gamma):\n    plt.plot([0, 1], [0, gamma])\n    plt.show()\n\n\n"
+            "widgets.interact(draw, gamma=widgets.FloatSlider(value=0.5, min=0.0, max=1.0));")
+    make_course(tmp_path, code=code)
+    result = run_notebooks(tmp_path, folder="notebooks/en")
+    assert result.returncode == 0, result.stdout + result.stderr
+    cache = get_cache(str(tmp_path / "_build" / ".jupyter_cache"))
+    (record,) = cache.list_cache_records()
+    code_cells = [cell for cell in cache.get_cache_bundle(record.pk).nb.cells if cell.cell_type == "code"]
+    outputs = code_cells[0].outputs
+    kinds = [key for output in outputs for key in output.get("data", {})]
+    assert "image/png" in kinds and "application/vnd.jupyter.widget-view+json" in kinds, kinds
+
+
+def test_the_summary_lists_each_notebook_with_its_slowest_cell(tmp_path):
+    make_course(tmp_path, code="import time\ntime.sleep(1.5)")
+    result = run_notebooks(tmp_path)
+    assert result.returncode == 0, result.stdout + result.stderr
+    lines = [line for line in result.stdout.splitlines() if "page.ipynb  (slowest: Cell 0" in line]
+    assert len(lines) == 2, result.stdout
+    assert all(float(line.split()[0]) >= 1.5 for line in lines)
 
 
 def test_every_chinese_chapter_names_its_own_kernel():
     """The course's own pages: each zh twin's kernelspec differs from the en one (else one cache entry)."""
-    notebooks = execute.chapter_notebooks()
-    assert notebooks, "no chapter notebooks found"
-    execute.check_twins_have_distinct_kernelspecs(notebooks)
+    notebooks = sorted((REPO_ROOT / "notebooks").rglob("*.ipynb"))
+    assert len(notebooks) > 40, "no chapter notebooks found"
+    nbval_cache.check_twins_have_distinct_kernelspecs(notebooks)
     for path in notebooks:
         spec_ = nbformat.read(path, as_version=4).metadata["kernelspec"]
         assert spec_["name"] == "python3" and spec_["display_name"] == KERNELS[path.parent.name], path
 
 
-def test_slowest_cell_is_named_and_the_timings_leave_the_notebook():
-    notebook = nbformat.v4.new_notebook(cells=[
-        nbformat.v4.new_markdown_cell("text"),
-        nbformat.v4.new_code_cell("fast()"),
-        nbformat.v4.new_code_cell("slow()"),
-        nbformat.v4.new_code_cell("never_ran()"),
-    ])
-    for index, (busy, idle) in ((1, ("10:00:00.0", "10:00:02.5")), (2, ("10:00:03.0", "10:05:03.0"))):
-        notebook.cells[index].metadata["execution"] = {"iopub.status.busy": "2026-12-20T%sZ" % busy,
-                                                       "iopub.status.idle": "2026-12-20T%sZ" % idle}
-    assert execute.slowest_cell(notebook) == "slowest cell 2: 300 s"
-    assert all("execution" not in cell.metadata for cell in notebook.cells)
-    assert execute.slowest_cell(notebook) == ""
-
-
-def test_an_interact_cell_keeps_its_figure_in_the_cell_outputs(tmp_path):
-    """The static page shows what ``interact`` draws for the default values, and nbclient's stand-in for the
-    Output widget (which talks back to the kernel while the cell runs) is not used: see execute_one."""
-    code = ("import ipywidgets as widgets\nimport matplotlib.pyplot as plt\n\n\n"
-            "def draw(gamma):\n    plt.plot([0, 1], [0, gamma])\n    plt.show()\n\n\n"
-            "widgets.interact(draw, gamma=widgets.FloatSlider(value=0.5, min=0.0, max=1.0));")
-    make_course(tmp_path, code=code)
-    execute.prepare_environment()
-    path, error, text, seconds, _ = execute.execute_one(str(tmp_path / "notebooks" / "en" / "page.ipynb"), 60)
-    assert error is None, error
-    outputs = nbformat.reads(text, as_version=4).cells[1].outputs
-    kinds = [key for output in outputs for key in output.get("data", {})]
-    assert "image/png" in kinds and "application/vnd.jupyter.widget-view+json" in kinds, kinds
-    assert 0 < seconds < 60
-
-
-def test_a_notebooks_own_execution_metadata_overrides_the_settings(tmp_path):
-    make_course(tmp_path, code="import time\ntime.sleep(3)")
-    path = tmp_path / "notebooks" / "en" / "page.ipynb"
-    notebook = nbformat.read(path, as_version=4)
-    notebook.metadata["execution"] = {"timeout": 1}
-    nbformat.write(notebook, path)
-    execute.prepare_environment()
-    _, error, _, _, _ = execute.execute_one(str(path), 60)
-    assert error is not None and "1 seconds" in error, error
+def test_execute_py_refuses_a_missing_notebook_in_one_line(capsys):
+    with pytest.raises(SystemExit):
+        execute.main(["notebooks/en/no_such_page.ipynb"])
+    assert "no such notebook" in capsys.readouterr().err

@@ -1,22 +1,10 @@
-"""Exercise 1.1 through the whole grader: the solution, the template, and the usual wrong answers."""
+"""Exercise 1.1 through the whole grader: the usual wrong answers. (The reference solution at full marks and
+the template at zero: exercises/test_exercises.py, run with the notebooks.)"""
 import os
 
 from grade_test_helpers import REPO_ROOT, by_name
 
 from spinup_lite.grade import grade_file
-
-
-def test_reference_solution_gets_full_marks():
-    report = grade_file(os.path.join(REPO_ROOT, "solutions/problem_set_1/exercise1_1.py"), seed=0)
-    assert report.full_marks, report.text()
-    assert report.score == report.max_score == 10
-    assert any(r.hidden for r in report.results) and any(not r.hidden for r in report.results)
-
-
-def test_untouched_template_gets_zero_with_not_implemented_message():
-    report = grade_file(os.path.join(REPO_ROOT, "exercises/problem_set_1/exercise1_1.py"), seed=0)
-    assert report.score == 0
-    assert all("not implemented yet" in r.message for r in report.results), report.text()
 
 
 def test_forgetting_the_log_std_term_is_named(submit):

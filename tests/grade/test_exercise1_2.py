@@ -1,8 +1,8 @@
-"""Exercise 1.2 through the grader: structural checks on solution, template and wrong answers, and the
-real training criterion (marked ``learning``)."""
+"""Exercise 1.2 through the grader: structural checks on the solution and on wrong answers. (The real training
+criterion on the reference solution and the template at zero: exercises/test_exercises.py, run with the
+notebooks.)"""
 import os
 
-import pytest
 from grade_test_helpers import REPO_ROOT, by_name
 
 from spinup_lite.grade import grade_file
@@ -21,13 +21,6 @@ def test_reference_solution_passes_every_structural_check():
     report = grade_file(SOLUTION, seed=0, skip_training=True)
     assert report.score == report.max_score == 8, report.text()
     assert report.skipped_points == 5 and not report.full_marks     # the training check is not counted
-
-
-def test_untouched_template_gets_zero_with_not_implemented_message():
-    report = grade_file(os.path.join(REPO_ROOT, "exercises/problem_set_1/exercise1_2.py"), seed=0,
-                        skip_training=True)
-    assert report.score == 0
-    assert all("not implemented yet" in r.message for r in report.results), report.text()
 
 
 def test_log_std_as_a_plain_tensor_is_caught(submit):
@@ -58,10 +51,3 @@ def test_state_dependent_std_is_caught(submit):
                     skip_training=True)
     assert not by_name(report)["pi(obs, act): diagonal Gaussian log-probabilities of shape [batch]"].passed
     assert "pi.stddev (should be exp(log_std))" in report.text()
-
-
-@pytest.mark.learning
-def test_reference_solution_passes_the_real_training_criterion():
-    """The exercise's own criterion: 20 epochs x 4000 steps of PPO on InvertedPendulum-v5 (a few minutes)."""
-    report = grade_file(SOLUTION, seed=0)
-    assert report.full_marks, report.text()

@@ -1,4 +1,5 @@
-"""Exercise 1.3 through the grader: the solution, the template, and plausible wrong targets and losses."""
+"""Exercise 1.3 through the grader: plausible wrong targets and losses. (The reference solution at full marks
+and the template at zero: exercises/test_exercises.py, run with the notebooks.)"""
 import os
 
 from grade_test_helpers import REPO_ROOT, by_name
@@ -16,18 +17,6 @@ def solution_with(old, new):
         source = f.read()
     assert old in source, old
     return source.replace(old, new)
-
-
-def test_reference_solution_gets_full_marks():
-    report = grade_file(SOLUTION, seed=0)
-    assert report.full_marks, report.text()
-    assert report.max_score == 16
-
-
-def test_untouched_template_gets_zero_with_not_implemented_message():
-    report = grade_file(os.path.join(REPO_ROOT, "exercises/problem_set_1/exercise1_3.py"), seed=0)
-    assert report.score == 0
-    assert all("not implemented yet" in r.message for r in report.results), report.text()
 
 
 def test_q_values_of_shape_batch_by_one_are_caught(submit):
