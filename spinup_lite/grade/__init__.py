@@ -42,7 +42,9 @@ def _protect_imports():
 if sys.argv[:1] == ["-m"]:
     _protect_imports()
 
-import secrets  # noqa: E402 -- after _protect_imports on purpose
+import importlib  # noqa: E402 -- after _protect_imports on purpose
+import secrets  # noqa: E402
+import threading  # noqa: E402
 
 import numpy as np  # noqa: E402
 
@@ -82,6 +84,10 @@ def grade(exercise_id, submission, *, seed=None, skip_training=False, time_limit
         else:
             checks.append(check)
     cases = [check.make_case(rng) for check in checks]
+    # The reference answers need torch in this process too: import it while the sandboxed process imports
+    # its own, on the other core, rather than one after the other (the two imports take most of a grading).
+    threading.Thread(target=importlib.import_module, args=("spinup_lite.grade." + exercise.module,),
+                     daemon=True).start()
     isolation = isolation_module.choose(PACKAGE_ROOT)
     report.isolation = isolation.mechanism
     if isolation.notice():

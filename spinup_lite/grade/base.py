@@ -1,6 +1,31 @@
-"""The two small data types the check definitions are made of: :class:`Check` and :class:`Exercise`."""
+"""The small pieces the check definitions are made of: :class:`Check`, :class:`Exercise`, :func:`later`."""
+import importlib
 from dataclasses import dataclass, field
 from typing import Callable
+
+
+def later(module, name):
+    """``spinup_lite.grade.<module>.<name>``, imported when it is first called.
+
+    The exercise modules import torch, which takes seconds. Naming their functions this way lets the grader
+    start the sandboxed process before its own process imports torch (the two imports then run side by
+    side), and lets a wrong file name or exercise id be reported before anything heavy is imported.
+    """
+    def call(*args, **kwargs):
+        return getattr(importlib.import_module("spinup_lite.grade." + module), name)(*args, **kwargs)
+    call.__name__ = call.__qualname__ = "%s.%s" % (module, name)
+    return call
+
+
+class Later:
+    """An exercise module whose functions are imported when first called: ``Later("ex1_1").make_case`` is
+    ``later("ex1_1", "make_case")``."""
+
+    def __init__(self, module):
+        self.module = module
+
+    def __getattr__(self, name):
+        return later(self.module, name)
 
 
 @dataclass
@@ -36,3 +61,8 @@ class Exercise:
     title: str
     names: tuple
     checks: list = field(default_factory=list)
+
+    @property
+    def module(self):
+        """The module with its inputs, reference and evaluation: ``"ex1_1"`` for exercise 1.1."""
+        return "ex" + self.id.replace(".", "_")

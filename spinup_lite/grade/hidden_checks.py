@@ -5,8 +5,10 @@ and their inputs are drawn from a new seed each time the grader runs (printed in
 can be reproduced with ``--seed``). They are not secret from someone who reads the installed package; they
 are there to make sure an answer works in general, not only on the examples.
 """
-from spinup_lite.grade import ex1_1, ex1_2, ex1_3
-from spinup_lite.grade.base import Check
+from spinup_lite.grade.base import Check, Later
+
+# Imported when a check first needs them (they import torch): see base.later.
+ex1_1, ex1_2, ex1_3 = Later("ex1_1"), Later("ex1_2"), Later("ex1_3")
 
 
 def drawn(builder, **kwargs):

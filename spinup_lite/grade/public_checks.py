@@ -7,8 +7,10 @@ is expected.
 """
 import numpy as np
 
-from spinup_lite.grade import ex1_1, ex1_2, ex1_3
-from spinup_lite.grade.base import Check
+from spinup_lite.grade.base import Check, Later
+
+# Imported when a check first needs them (they import torch): see base.later.
+ex1_1, ex1_2, ex1_3 = Later("ex1_1"), Later("ex1_2"), Later("ex1_3")
 
 
 def fixed(seed, builder, **kwargs):

@@ -1,0 +1,86 @@
+"""A test of the tests: every learning test fails when its algorithm cannot learn.
+
+A learning test (``@pytest.mark.learning``) trains for a short, fixed-seed budget and asserts that the return
+rose. Such a test is only worth its CI time if that budget is too small for luck: here each one runs again
+with every parameter update switched off (``Optimizer.step`` of Adam and of the off-policy ``FusedAdam`` does
+nothing, and TRPO's policy step, which sets the parameters itself, leaves them as they were), and it must
+fail with an ``AssertionError``. A learning test that passed anyway would prove nothing about learning.
+"""
+from __future__ import annotations
+
+import importlib
+import inspect
+
+import pytest
+import torch
+
+from spinup_lite.algos import off_policy
+from spinup_lite.algos.trpo import trpo as trpo_module
+
+# Every learning test of the suite, as (module, function, parameters). A new one must be listed here (the
+# last test below fails otherwise).
+LEARNING_TESTS = [
+    ("tests.algos.test_vpg", "test_vpg_learns_cartpole", {}),
+    ("tests.algos.test_trpo", "test_trpo_learns_cartpole", {}),
+    ("tests.algos.test_ppo", "test_ppo_learns_cartpole", {}),
+    ("tests.algos.test_ppo", "test_ppo_learns_inverted_pendulum", {}),
+    ("tests.algos.test_ddpg", "test_ddpg_learns_pendulum", {}),
+    ("tests.algos.test_td3", "test_td3_learns_pendulum", {}),
+    ("tests.algos.test_sac", "test_sac_learns_pendulum_with_automatic_alpha", {}),
+    ("tests.examples.test_pg_math", "test_learns_cartpole", {"program": "simple_pg"}),
+    ("tests.examples.test_pg_math", "test_learns_cartpole", {"program": "rtg_pg"}),
+]
+
+
+def no_update(self, closure=None):
+    """An optimizer step that changes nothing."""
+    return None
+
+
+@pytest.fixture
+def updates_disabled(monkeypatch):
+    monkeypatch.setattr(torch.optim.Adam, "step", no_update)
+    monkeypatch.setattr(off_policy.FusedAdam, "step", no_update)
+    monkeypatch.setattr(trpo_module, "set_flat_params", lambda params, flat: None)
+
+
+def load(module_name, function_name, parameters):
+    module = importlib.import_module(module_name)
+    function = getattr(module, function_name)
+    arguments = {}
+    for name, value in parameters.items():
+        arguments[name] = getattr(module, value) if isinstance(value, str) else value
+    return function, arguments
+
+
+@pytest.mark.parametrize("module_name, function_name, parameters", LEARNING_TESTS,
+                         ids=["%s[%s]" % (f, ",".join(p.values())) if p else f for _, f, p in LEARNING_TESTS])
+def test_learning_test_fails_when_nothing_is_learned(module_name, function_name, parameters, tmp_path,
+                                                     updates_disabled):
+    function, arguments = load(module_name, function_name, parameters)
+    if "tmp_path" in inspect.signature(function).parameters:
+        arguments["tmp_path"] = tmp_path
+    with pytest.raises(AssertionError):
+        function(**arguments)
+
+
+def test_every_learning_test_is_listed():
+    """Each function marked ``learning`` in the test modules above (and in any other test module of the
+    packages they belong to) appears in LEARNING_TESTS."""
+    import pathlib
+
+    listed = {(m, f) for m, f, _ in LEARNING_TESTS}
+    found = set()
+    tests_root = pathlib.Path(__file__).resolve().parent
+    for path in sorted(tests_root.rglob("test_*.py")):
+        if path.name == pathlib.Path(__file__).name or "learning" not in path.read_text(encoding="utf-8"):
+            continue
+        module_name = ".".join(("tests",) + path.relative_to(tests_root).with_suffix("").parts)
+        module = importlib.import_module(module_name)
+        for name, function in vars(module).items():
+            marks = getattr(function, "pytestmark", [])
+            if name.startswith("test_") and any(mark.name == "learning" for mark in marks):
+                found.add((module_name, name))
+    assert found, "no learning tests found"
+    assert found == listed, "learning tests not listed in LEARNING_TESTS (or listed but gone): %s" % (
+        sorted(found ^ listed))
