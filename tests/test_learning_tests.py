@@ -2,8 +2,9 @@
 
 A learning test (``@pytest.mark.learning``) trains for a short, fixed-seed budget and asserts that the return
 rose. Such a test is only worth its CI time if that budget is too small for luck: here each one runs again
-with every parameter update switched off (``Optimizer.step`` of Adam and of the off-policy ``FusedAdam`` does
-nothing, and TRPO's policy step, which sets the parameters itself, leaves them as they were), and it must
+with every parameter update switched off (no backward pass, ``Optimizer.step`` of Adam and of the off-policy
+``FusedAdam`` does nothing, and TRPO's policy step, which sets the parameters itself, leaves them as they
+were), and it must
 fail with an ``AssertionError``. A learning test that passed anyway would prove nothing about learning.
 """
 from __future__ import annotations
@@ -39,6 +40,8 @@ def no_update(self, closure=None):
 
 @pytest.fixture
 def updates_disabled(monkeypatch):
+    # No backward pass either: no gradient to apply, and the disabled run costs less than the real one.
+    monkeypatch.setattr(torch.Tensor, "backward", lambda self, *args, **kwargs: None)
     monkeypatch.setattr(torch.optim.Adam, "step", no_update)
     monkeypatch.setattr(off_policy.FusedAdam, "step", no_update)
     monkeypatch.setattr(trpo_module, "set_flat_params", lambda params, flat: None)
