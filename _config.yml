@@ -83,6 +83,9 @@ sphinx:
   local_extensions:
     twin_links: book/_ext
     notebook_download: book/_ext
+    # The theme's own interface text (search box, buttons, "Contents", previous/next) in Chinese on the
+    # pages under book/zh/; the project's one `language` stays English.
+    zh_interface: book/_ext
   config:
     # {footcite} makes footnote references that myst-parser does not see defined in the Markdown; it would
     # warn on every citation (undefined keys are still reported, by sphinxcontrib-bibtex). Without the

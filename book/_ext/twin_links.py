@@ -33,8 +33,8 @@ BOOK_FOLDER = "book"
 #: For each language folder: the folder of its twin, the banner text pointing there, and the
 #: language tags of this page and of the twin (BCP 47, as used by ``lang`` and ``hreflang``).
 LANGUAGES = {
-    "en": {"twin": "zh", "link_text": "阅读中文版 →", "lang": "en", "twin_lang": "zh-Hans"},
-    "zh": {"twin": "en", "link_text": "Read in English →", "lang": "zh-Hans", "twin_lang": "en"},
+    "en": {"twin": "zh", "link_text": "阅读中文版 →", "lang": "en", "twin_lang": "zh-CN"},
+    "zh": {"twin": "en", "link_text": "Read in English →", "lang": "zh-CN", "twin_lang": "en"},
 }
 
 

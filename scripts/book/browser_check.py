@@ -16,6 +16,9 @@ Run after `make book`:  python scripts/book/browser_check.py  (or `make browser-
    - every image produced by a notebook cell has loaded, and twins show the same number of them;
    - the .ipynb download link works and code cells have copy buttons;
    - the page fetched nothing from another host;
+   - the site's own interface text (search box, "Contents", previous/next, the hidden-cell toggles, the
+     download, full-screen, colour-mode and copy tooltips) is Chinese on a Chinese page and unchanged English
+     on an English one;
    - clicking the language link lands on the twin page, in the other language.
    At least one page per language must have rendered math and a plot, so the check cannot pass vacuously.
    The two languages are checked at the same time, in two Chromium sessions.
@@ -44,7 +47,7 @@ from urllib.parse import unquote, urljoin, urlsplit
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 SITE = REPO_ROOT / "_build" / "html"
-LANGUAGES = {"en": {"twin": "zh", "lang": "en"}, "zh": {"twin": "en", "lang": "zh-Hans"}}
+LANGUAGES = {"en": {"twin": "zh", "lang": "en"}, "zh": {"twin": "en", "lang": "zh-CN"}}
 # Each of these must show math, a pseudocode box, a plot and a GIF of the trained agent.
 ALGORITHM_PAGES = ("vpg", "trpo", "ppo", "ddpg", "td3", "sac")
 
@@ -293,6 +296,65 @@ def check_page(driver: WebDriver, base_url: str, language: str, name: str, timeo
     return state
 
 
+# The site's own interface text: (what, CSS selector, the English the theme writes). On a Chinese page each of
+# these that the page has must be Chinese (book/_ext/zh_interface.py); on an English page, exactly the English.
+# Bootstrap moves a tooltip's title to data-bs-original-title once the page runs, so both are read.
+INTERFACE_STRINGS = [
+    ("search box placeholder", "input[type=search]", "placeholder", "Search this book..."),
+    ("search button", ".search-button__default-text", "text", "Search"),
+    ("right-hand contents title", ".bd-sidebar-secondary .onthispage", "text", "Contents"),
+    ("previous label", ".prev-next-area .left-prev .prev-next-subtitle", "text", "previous"),
+    ("next label", ".prev-next-area .right-next .prev-next-subtitle", "text", "next"),
+    ("show-code toggle", "details.hide summary .collapsed", "text", "Show code cell source|Show code cell output|"
+                                                                    "Show code cell outputs|Show code cell content"),
+    ("hide-code toggle", "details.hide summary .expanded", "text", "Hide code cell source|Hide code cell output|"
+                                                                  "Hide code cell outputs|Hide code cell content"),
+    ("download menu", ".dropdown-download-buttons > button", "aria-label", "Download this page"),
+    ("download notebook tooltip", ".btn-download-notebook-button", "tooltip", "Download notebook file"),
+    ("download source tooltip", ".btn-download-source-button", "tooltip", "Download source file"),
+    ("print tooltip", ".btn-download-pdf-button", "tooltip", "Print to PDF"),
+    ("fullscreen tooltip", ".btn-fullscreen-button", "tooltip", "Fullscreen mode"),
+    ("colour mode tooltip", ".theme-switch-button", "aria-label", "Color mode"),
+    ("primary sidebar toggle", ".primary-toggle.btn", "tooltip", "Toggle primary sidebar"),
+    ("copy button tooltip", "button.copybtn", "data-tooltip", "Copy"),
+]
+# Every page has these (the others only where the page has a hidden cell, a neighbour, a code block).
+REQUIRED_INTERFACE_STRINGS = {"search box placeholder", "right-hand contents title", "download menu",
+                              "fullscreen tooltip"}
+
+INTERFACE_SCRIPT = """
+const found = {};
+for (const [what, selector, kind] of arguments[0]) {
+  const element = document.querySelector(selector);
+  if (!element) continue;
+  let value;
+  if (kind === 'text') value = element.textContent;
+  else if (kind === 'tooltip') value = element.getAttribute('title') || element.getAttribute('data-bs-original-title')
+                                       || element.getAttribute('aria-label');
+  else value = element.getAttribute(kind);
+  found[what] = (value || '').trim();
+}
+return found;
+"""
+
+
+def check_interface_language(driver: WebDriver, language: str, name: str) -> None:
+    """On the page the browser shows: the interface strings are Chinese on a zh page and unchanged on an en one."""
+    page = f"book/{language}/{name}.html"
+    found = driver.run(INTERFACE_SCRIPT, [[what, selector, kind] for what, selector, kind, _ in INTERFACE_STRINGS])
+    problems = [f"no {what}" for what in sorted(REQUIRED_INTERFACE_STRINGS - set(found))]
+    for what, _, _, english in INTERFACE_STRINGS:
+        if what not in found:
+            continue
+        value, allowed = found[what], english.split("|")
+        if language == "zh" and (value in allowed or not any("\u4e00" <= char <= "\u9fff" for char in value)):
+            problems.append(f"{what} is {value!r}, not Chinese")
+        elif language == "en" and value not in allowed:
+            problems.append(f"{what} is {value!r}, expected {english!r}")
+    if problems:
+        raise CheckFailed(f"{page}: interface text: " + "; ".join(problems))
+
+
 def check_twin_link(driver: WebDriver, base_url: str, language: str, name: str, timeout: float) -> None:
     """From a chapter page, click the language link and check we land on its twin. The page is opened only
     if the browser is not on it already (after :func:`check_page`, it is: one page load fewer per page)."""
@@ -369,11 +431,13 @@ def check_language(driver_url: str, chromium: str, base_url: str, language: str,
         for name in names:
             try:
                 states[name] = check_page(driver, base_url, language, name, timeout)
+                check_interface_language(driver, language, name)
                 check_twin_link(driver, base_url, language, name, timeout)
                 state = states[name]
                 lines.append(f"ok   book/{language}/{name}.html: math {state['math']}, images {state['images']} "
                              f"(GIFs {state['gifs']}), algorithm boxes {state['algorithmBoxes']}, "
-                             f"copy buttons {state['copyButtons']}, sidebar in its language, language link works")
+                             f"copy buttons {state['copyButtons']}, sidebar in its language, interface in its language, "
+                             "language link works")
             except CheckFailed as failure:
                 problems.append(str(failure))
                 lines.append(f"FAIL {failure}")

@@ -63,7 +63,7 @@ def test_pages_link_to_their_twins(tmp_path):
     chinese = (output / "book/zh/about.html").read_text(encoding="utf-8")
     assert 'href="../zh/about.html"' in english and "阅读中文版" in english
     assert 'href="../en/about.html"' in chinese and "Read in English" in chinese
-    assert '<html lang="zh-Hans"' in chinese and '<html lang="en"' in english
+    assert '<html lang="zh-CN"' in chinese and '<html lang="en"' in english
     # The banner comes before the page title.
     assert english.index("twin-language-link") < english.index("<h1")
     # Shared pages get no banner.
