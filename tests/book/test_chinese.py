@@ -20,58 +20,16 @@ from __future__ import annotations
 import ast
 import io
 import logging
-import re
 import warnings
 from pathlib import Path
 
 import pytest
-import yaml
+
+from myst_pages import CJK, PARSER, directive_body, is_prose_directive
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 ZH_PAGES = sorted((REPO_ROOT / "book" / "zh").glob("*.md"))
 ALL_PAGES = sorted((REPO_ROOT / "book").glob("*/*.md"))
-
-# Han characters, CJK symbols and punctuation (、。「」), full-width forms (，：；（）).
-CJK = re.compile(r"[\u3000-\u303f\u3400-\u4dbf\u4e00-\u9fff\uf900-\ufaff\uff00-\uffef]")
-
-# Backtick-fenced directives whose content is not Markdown prose: never parsed for soft breaks.
-NON_PROSE_DIRECTIVES = {
-    "code-cell", "code-block", "code", "sourcecode", "literalinclude", "math", "eval-rst", "raw",
-    "csv-table", "include", "toctree", "bibliography", "footbibliography", "glue", "glue:figure",
-}
-# Option lines at the top of a directive's content: ":label: zh-ppo", or a YAML block between two "---".
-OPTION_LINE = re.compile(r"^:[\w-]+:")
-
-
-def myst_parser():
-    """MyST's Markdown parser with the extensions the book enables in _config.yml."""
-    from myst_parser.config.main import MdParserConfig
-    from myst_parser.parsers.mdit import create_md_parser
-    from markdown_it.renderer import RendererHTML
-
-    config = yaml.safe_load((REPO_ROOT / "_config.yml").read_text(encoding="utf-8"))
-    parse = config.get("parse", {})
-    settings = MdParserConfig(
-        enable_extensions=set(parse.get("myst_enable_extensions", [])),
-        dmath_double_inline=bool(parse.get("myst_dmath_double_inline", False)),
-    )
-    return create_md_parser(settings, RendererHTML)
-
-
-PARSER = myst_parser()
-
-
-def directive_body(content: str) -> tuple[str, int]:
-    """A directive's content without its option lines, and how many lines were dropped."""
-    lines = content.split("\n")
-    skipped = 0
-    if lines and lines[0].strip() == "---":  # YAML options block
-        closing = next((i for i in range(1, len(lines)) if lines[i].strip() == "---"), None)
-        if closing is not None:
-            skipped = closing + 1
-    while skipped < len(lines) and OPTION_LINE.match(lines[skipped]):
-        skipped += 1
-    return "\n".join(lines[skipped:]), skipped
 
 
 def soft_breaks(text: str, first_line: int = 1) -> list[tuple[int, str]]:
@@ -96,12 +54,9 @@ def soft_breaks(text: str, first_line: int = 1) -> list[tuple[int, str]]:
                     line_index += 1
                 elif child.type in ("code_inline", "math_inline", "math_inline_double"):
                     line_index += child.content.count("\n")  # a span that itself crosses lines
-        elif token.type in ("colon_fence", "fence"):
-            name = token.info.strip().split(" ")[0]
-            prose_directive = name.startswith("{") and name.strip("{}") not in NON_PROSE_DIRECTIVES
-            if token.type == "colon_fence" or prose_directive:
-                body, skipped = directive_body(token.content)
-                found.extend(soft_breaks(body, start + 1 + skipped))
+        elif token.type in ("colon_fence", "fence") and is_prose_directive(token):
+            body, skipped = directive_body(token.content)
+            found.extend(soft_breaks(body, start + 1 + skipped))
     return found
 
 

@@ -587,3 +587,184 @@ def test_algorithm_page_and_its_exercise_link_each_other(name, language):
             problems.append(f"{relative(exercises)}:{line}: the exercise ({label}) does not link back to "
                             f"{{doc}}`{name}`")
     assert not problems, "\n".join(problems)
+
+
+# --------------------------------------------------------------------------------------------------
+# Tables a code cell prints: padded by display width where a column may hold Chinese
+
+# Calls and methods that hand on the Chinese of their argument or object (sorted(labels), labels.items()).
+PASSING_ON = {"sorted", "list", "tuple", "zip", "enumerate", "reversed", "dict", "set", "str", "max", "min", "next",
+              "iter"}
+PASSING_ON_METHODS = {"items", "values", "keys", "get", "strip", "format", "replace", "upper", "lower", "title",
+                      "copy", "pop", "setdefault", "split"}
+# The format-spec mini-language: [[fill]align][sign][z][#][0][width][grouping][.precision][type]
+# A %-conversion: %[(key)][flags][width][.precision]type
+PERCENT_CONVERSION = re.compile(r"%(?:\([^)]*\))?[-#0 +]*(\d*)(?:\.\d+)?([a-zA-Z%])")
+FORMAT_SPEC = re.compile(r"^(?:.?[<>=^])?[+\- ]?z?#?0?(?P<width>\d+)?[_,]?(?:\.\d+)?(?P<type>[bcdeEfFgGnosxX%])?$")
+
+
+def target_names(target) -> set[str]:
+    """The names a for-loop or assignment target binds (d[k] = ... counts as binding d)."""
+    import ast
+
+    names = set()
+    for node in ast.walk(target):
+        if isinstance(node, ast.Name):
+            names.add(node.id)
+    return names
+
+
+def may_hold_chinese(node, names: set[str]) -> bool:
+    """Can this expression's value be (or contain) Chinese text? ``names``: variables already known to."""
+    import ast
+
+    def bound(generators) -> set[str]:
+        inner = set(names)
+        for generator in generators:
+            if may_hold_chinese(generator.iter, inner):
+                inner |= target_names(generator.target)
+        return inner
+
+    if isinstance(node, ast.Constant):
+        return isinstance(node.value, str) and bool(CJK.search(node.value))
+    if isinstance(node, ast.Name):
+        return node.id in names
+    if isinstance(node, ast.Call):
+        function = node.func
+        arguments = list(node.args) + [keyword.value for keyword in node.keywords]
+        if isinstance(function, ast.Name):
+            if function.id == "tr" or function.id in names:
+                return True
+            return function.id in PASSING_ON and any(may_hold_chinese(argument, names) for argument in arguments)
+        if isinstance(function, ast.Attribute) and function.attr in PASSING_ON_METHODS:
+            return may_hold_chinese(function.value, names) or any(may_hold_chinese(a, names) for a in arguments)
+        return False
+    if isinstance(node, (ast.Subscript, ast.Starred)):
+        return may_hold_chinese(node.value, names)
+    if isinstance(node, ast.JoinedStr):
+        return any(may_hold_chinese(part.value if isinstance(part, ast.FormattedValue) else part, names)
+                   for part in node.values)
+    if isinstance(node, ast.BinOp):
+        return may_hold_chinese(node.left, names) or may_hold_chinese(node.right, names)
+    if isinstance(node, ast.IfExp):
+        return may_hold_chinese(node.body, names) or may_hold_chinese(node.orelse, names)
+    if isinstance(node, (ast.List, ast.Tuple, ast.Set)):
+        return any(may_hold_chinese(element, names) for element in node.elts)
+    if isinstance(node, ast.Dict):
+        return any(may_hold_chinese(part, names) for part in node.keys + node.values if part is not None)
+    if isinstance(node, (ast.ListComp, ast.SetComp, ast.GeneratorExp)):
+        return may_hold_chinese(node.elt, bound(node.generators))
+    if isinstance(node, ast.DictComp):
+        inner = bound(node.generators)
+        return may_hold_chinese(node.key, inner) or may_hold_chinese(node.value, inner)
+    return False
+
+
+def chinese_names(trees) -> set[str]:
+    """Every variable (and function) of a page's code cells that may hold Chinese, to a fixed point."""
+    import ast
+
+    names: set[str] = set()
+    while True:
+        before = len(names)
+        for tree in trees:
+            for node in ast.walk(tree):
+                if isinstance(node, (ast.Assign, ast.AugAssign, ast.AnnAssign)) and node.value is not None:
+                    if may_hold_chinese(node.value, names):
+                        targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+                        for target in targets:
+                            names |= target_names(target)
+                elif isinstance(node, (ast.For, ast.comprehension)) and may_hold_chinese(node.iter, names):
+                    names |= target_names(node.target)
+                elif (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
+                      and node.func.attr in ("append", "extend", "insert", "update", "add")
+                      and isinstance(node.func.value, ast.Name)
+                      and any(may_hold_chinese(argument, names) for argument in node.args)):
+                    names.add(node.func.value.id)
+                elif isinstance(node, (ast.FunctionDef, ast.Lambda)):
+                    body = node.body if isinstance(node, ast.FunctionDef) else [node.body]
+                    returns = [n.value for part in body for n in ast.walk(part)
+                               if isinstance(n, ast.Return) and n.value is not None]
+                    if isinstance(node, ast.Lambda):
+                        returns = [node.body]
+                    if isinstance(node, ast.FunctionDef) and any(may_hold_chinese(value, names) for value in returns):
+                        names.add(node.name)
+        if len(names) == before:
+            return names
+
+
+def padding_problems(text: str) -> list[tuple[int, str]]:
+    """(line, reason) of each place a code cell pads a value that may be Chinese by counting characters."""
+    import ast
+
+    cells = []
+    for source, first_line in code_cells(text):
+        cleaned = "\n".join("" if line.lstrip().startswith(("%", "!")) else line for line in source.split("\n"))
+        try:
+            cells.append((ast.parse(cleaned), first_line))
+        except SyntaxError:
+            continue
+    names = chinese_names([tree for tree, _ in cells])
+    problems, padded = [], {}
+    for tree, first_line in cells:
+        for node in ast.walk(tree):
+            line = first_line + getattr(node, "lineno", 1) - 1
+            if isinstance(node, ast.FormattedValue) and isinstance(node.format_spec, ast.JoinedStr):
+                parts = node.format_spec.values
+                if not all(isinstance(part, ast.Constant) for part in parts):
+                    continue
+                spec = FORMAT_SPEC.match("".join(part.value for part in parts))
+                if (spec and spec.group("width") and spec.group("type") in (None, "s")
+                        and may_hold_chinese(node.value, names)):
+                    padded.setdefault(line, []).append(f"{{{ast.unparse(node.value)}:{spec.group(0)}}}")
+            elif (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
+                  and node.func.attr in ("ljust", "rjust", "center") and may_hold_chinese(node.func.value, names)):
+                problems.append((line, f"{ast.unparse(node)} pads a value that may be Chinese by characters; use "
+                                       "spinup_lite.book.pad or format_table"))
+            elif (isinstance(node, ast.BinOp) and isinstance(node.op, ast.Mod) and isinstance(node.left, ast.Constant)
+                  and isinstance(node.left.value, str)):
+                conversions = [(width, kind) for width, kind in PERCENT_CONVERSION.findall(node.left.value)
+                               if kind != "%"]
+                values = node.right.elts if isinstance(node.right, ast.Tuple) else [node.right]
+                for (width, kind), value in zip(conversions, values):
+                    if width and kind == "s" and may_hold_chinese(value, names):
+                        problems.append((line, f"{node.left.value!r} % …: %{width}s pads {ast.unparse(value)}, which "
+                                               "may be Chinese, by characters; use spinup_lite.book.format_table"))
+    for line, fields in padded.items():
+        problems.append((line, f"{', '.join(fields)} pad(s) values that may be Chinese by characters; print the "
+                               "table with spinup_lite.book.format_table (or pad with spinup_lite.book.pad)"))
+    return sorted(set(problems))
+
+
+@pytest.mark.parametrize("page", ZH_PAGES, ids=page_id)
+def test_printed_tables_pad_chinese_by_display_width(page):
+    problems = padding_problems(read(page))
+    assert not problems, (
+        f"{len(problems)} place(s) in the code cells of {relative(page)} pad text that is Chinese on this page with "
+        "f-string or str padding, which counts a Han character as one column (it takes two):\n"
+        + report(page, problems)
+    )
+
+
+def test_padding_check():
+    def lines(code):
+        return [line for line, _ in padding_problems("```{code-cell} ipython3\n" + code + "\n```\n")]
+
+    assert lines("print(f\"{tr('defines', '定义'):8}: x\")") == [2]
+    assert lines("names = tr(['a', 'b'], ['甲', '乙'])\nfor name, value in zip(names, [1, 2]):\n"
+                 "    print(f'{name:>24}: {value:+.3f}')") == [4]
+    assert lines("W = {tr('a', '甲'): 1}\nE = {n: w for n, w in W.items()}\nfor n, g in E.items():\n"
+                 "    print(f'{n:<22}{E[n]:>14.0f}')") == [5]
+    assert lines("rows = [(tr('a', '甲'), 1)]\nprint('\\n'.join(f'{a:10}{b:5}' for a, b in rows))") == [3]
+    assert lines("label = tr('x', '某')\nprint(label.ljust(10))") == [3]
+    assert lines("label = tr('x', '某')\nprint('%-10s %5.1f' % (label, 1.0))") == [3]
+    assert lines("label = tr('x', '某')\nprint('%-10s %s' % ('run', label))") == []
+    fine = "\n".join([
+        "for name in ['ppo', 'sac']:",
+        "    print(f'{name:10}{3.0:8.2f}')",  # English values
+        "x = tr('a', '甲')",
+        "print(f'{x}: {1.5:10.2f}')",  # Chinese, but not padded
+        "print(f'{len(x):5d}')",  # a number
+        "print(format_table([[x, 1]]))",
+    ])
+    assert lines(fine) == []
