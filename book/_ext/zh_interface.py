@@ -132,9 +132,10 @@ class ChineseInterface:
     def __init__(self) -> None:
         self.catalogue = shipped_catalogue()
 
-    def __call__(self, message: str, *args, **kwargs) -> str:
-        if not isinstance(message, str):
+    def __call__(self, message, *args, **kwargs) -> str:
+        if message is None:
             return message
+        message = str(message)  # Sphinx's lazy translations are proxies, not str
         if message in CHINESE:
             return CHINESE[message]
         return self.catalogue.gettext(message)

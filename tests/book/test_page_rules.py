@@ -768,3 +768,39 @@ def test_padding_check():
         "print(format_table([[x, 1]]))",
     ])
     assert lines(fine) == []
+
+
+# --------------------------------------------------------------------------------------------------
+# A Chinese page names the interface as the reader sees it
+
+def interface_labels() -> dict[str, str]:
+    """The theme's English labels of three words or more -> what a Chinese page shows instead."""
+    import sys
+
+    sys.path.insert(0, str(BOOK / "_ext"))
+    import zh_interface
+
+    return {english: chinese for english, chinese in zh_interface.CHINESE.items() if len(english.split()) >= 3}
+
+
+def interface_label_problems(text: str) -> list[tuple[int, str]]:
+    labels = interface_labels()
+    problems = []
+    for piece in prose(text):
+        for child, line in piece.children():
+            if child.type == "text":
+                for english, chinese in labels.items():
+                    if english in child.content:
+                        problems.append((line, f"“{english}”: a Chinese page shows this button as “{chinese}”"))
+    return sorted(set(problems))
+
+
+@pytest.mark.parametrize("page", ZH_PAGES, ids=page_id)
+def test_chinese_prose_names_the_interface_in_chinese(page):
+    problems = interface_label_problems(read(page))
+    assert not problems, f"{relative(page)} names interface labels in English:\n" + report(page, problems)
+
+
+def test_interface_label_check():
+    assert [line for line, _ in interface_label_problems("点击“Show code cell source”查看。\n")] == [1]
+    assert interface_label_problems("点击“显示代码单元的源代码”查看。\n") == []
