@@ -19,8 +19,6 @@ REPO_ROOT = Path(__file__).resolve().parents[2]
 
 # Han characters, CJK symbols and punctuation (、。「」), full-width forms (，：；（）).
 CJK = re.compile(r"[\u3000-\u303f\u3400-\u4dbf\u4e00-\u9fff\uf900-\ufaff\uff00-\uffef]")
-# Han characters only.
-HAN = re.compile(r"[\u3400-\u4dbf\u4e00-\u9fff\uf900-\ufaff]")
 
 # Backtick-fenced directives whose content is not Markdown prose: never parsed as prose.
 NON_PROSE_DIRECTIVES = {

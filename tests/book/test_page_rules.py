@@ -24,6 +24,7 @@ Each rule is checked on today's pages and, through small examples, on itself.
 
 from __future__ import annotations
 
+import ast
 import io
 import re
 import tokenize
@@ -32,7 +33,7 @@ from pathlib import Path
 
 import pytest
 
-from myst_pages import CJK, HAN, PARSER, REPO_ROOT, code_cells, directive_body, directive_name, prose
+from myst_pages import CJK, PARSER, REPO_ROOT, code_cells, directive_body, directive_name, prose
 
 BOOK = REPO_ROOT / "book"
 EN_PAGES = sorted((BOOK / "en").glob("*.md"))
@@ -104,8 +105,9 @@ def bold_problems(text: str) -> list[tuple[int, str]]:
     for piece in prose(text):
         for child, line in piece.children():
             if child.type == "text" and "**" in child.content:
-                shown = child.content.strip()
-                problems.append((line, f"renders literal ** in {shown[:40]!r}"))
+                at = child.content.index("**")
+                shown = child.content[max(0, at - 12):at + 14]
+                problems.append((line, f"renders literal ** in {shown!r}"))
         source = piece.inline.content
         delimiters = bold_delimiters(source)
         if len(delimiters) % 2:
@@ -301,8 +303,7 @@ def variant_uses(text: str) -> list[tuple[int, str]]:
 
 def python_strings(source: str):
     """(line within the source, text) of every string literal of a code cell that holds Chinese."""
-    lines = [line for line in source.split("\n")]
-    cleaned = "\n".join("" if line.lstrip().startswith(("%", "!")) else line for line in lines)
+    cleaned = "\n".join("" if line.lstrip().startswith(("%", "!")) else line for line in source.split("\n"))
     try:
         for token in tokenize.generate_tokens(io.StringIO(cleaned).readline):
             if token.type == tokenize.STRING and CJK.search(token.string):
@@ -372,8 +373,7 @@ REVIEWED_MISSING_TERMS = [
 
 
 def test_terms_the_reviews_found_missing_are_in_the_table():
-    chinese = {term for term in TABLE_TERMS}
-    missing = [term for term in REVIEWED_MISSING_TERMS if term not in chinese]
+    missing = [term for term in REVIEWED_MISSING_TERMS if term not in TABLE_TERMS]
     assert not missing, f"add to book/terminology.md (English | 中文 | symbol | note): {missing}"
 
 
@@ -605,8 +605,6 @@ FORMAT_SPEC = re.compile(r"^(?:.?[<>=^])?[+\- ]?z?#?0?(?P<width>\d+)?[_,]?(?:\.\
 
 def target_names(target) -> set[str]:
     """The names a for-loop or assignment target binds (d[k] = ... counts as binding d)."""
-    import ast
-
     names = set()
     for node in ast.walk(target):
         if isinstance(node, ast.Name):
@@ -616,8 +614,6 @@ def target_names(target) -> set[str]:
 
 def may_hold_chinese(node, names: set[str]) -> bool:
     """Can this expression's value be (or contain) Chinese text? ``names``: variables already known to."""
-    import ast
-
     def bound(generators) -> set[str]:
         inner = set(names)
         for generator in generators:
@@ -662,8 +658,6 @@ def may_hold_chinese(node, names: set[str]) -> bool:
 
 def chinese_names(trees) -> set[str]:
     """Every variable (and function) of a page's code cells that may hold Chinese, to a fixed point."""
-    import ast
-
     names: set[str] = set()
     while True:
         before = len(names)
@@ -695,8 +689,6 @@ def chinese_names(trees) -> set[str]:
 
 def padding_problems(text: str) -> list[tuple[int, str]]:
     """(line, reason) of each place a code cell pads a value that may be Chinese by counting characters."""
-    import ast
-
     cells = []
     for source, first_line in code_cells(text):
         cleaned = "\n".join("" if line.lstrip().startswith(("%", "!")) else line for line in source.split("\n"))
