@@ -99,8 +99,8 @@ def trpo(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, ste
         delta (float): the KL-divergence limit of one TRPO / NPG update (small: 0.01 to 0.05).
         vf_lr (float): learning rate of the value function's Adam optimizer.
         train_v_iters (int): gradient steps on the value function per epoch.
-        damping_coeff (float): ``alpha`` in ``H v -> (alpha I + H) v``; keeps the conjugate gradient
-            stable when ``H`` is nearly singular. Rarely worth changing.
+        damping_coeff (float): the damping coefficient β in ``H v -> (H + β I) v``; keeps the conjugate
+            gradient stable when ``H`` is nearly singular. Rarely worth changing.
         cg_iters (int): conjugate-gradient iterations; more gives a more accurate ``H^-1 g`` and a slower
             update.
         backtrack_iters (int): most step sizes the TRPO line search tries.
