@@ -110,19 +110,36 @@ def load_runs(data_dir, complete_only=True):
 
 def final_return(run, fraction=0.1):
     """The run's final performance: the mean of its metric over the epochs in the last ``fraction`` of its
-    steps (at least the last epoch). With the benchmark's settings that is the last 50k steps (12 or 13
-    epochs) of an on-policy run and the last evaluation (10 test episodes) of an off-policy run."""
+    steps (at least the last epoch), the epochs whose ``TotalEnvInteracts`` is above
+    ``(1 - fraction)`` times the last one. With the course budget's settings that is always 13 epochs of an
+    on-policy run (4000-step epochs: the window (450,000, 500,000] holds epochs 113 to 125) and the last
+    evaluation (10 test episodes) of an off-policy run (10,000-step epochs: only the 100,000th step is above
+    90,000). :func:`final_window` counts them."""
     last_step = run.steps[-1]
     window = run.steps > last_step * (1 - fraction)
     return float(np.mean(run.returns[window]))
 
 
+def final_window(run, fraction=0.1):
+    """How many epochs :func:`final_return` averages for ``run``."""
+    return int(np.count_nonzero(run.steps > run.steps[-1] * (1 - fraction)))
+
+
+def sample_std(values):
+    """The sample standard deviation of ``values`` (``ddof=1``, the unbiased variance's square root), and 0
+    for a single value (which has no spread to estimate). With three seeds the population formula
+    (``ddof=0``) would be ``sqrt(2/3)``, 18 % smaller."""
+    values = np.asarray(values, dtype=float)
+    return float(np.std(values, ddof=1)) if len(values) > 1 else 0.0
+
+
 def final_returns(runs, fraction=0.1):
-    """``{(algo, env): (mean, std, n)}`` of :func:`final_return` over seeds (std with ``ddof=0``)."""
+    """``{(algo, env): (mean, std, n)}`` of :func:`final_return` over seeds; ``std`` is the sample standard
+    deviation (:func:`sample_std`, ``ddof=1``; 0 for a single seed)."""
     groups = {}
     for run in runs:
         groups.setdefault((run.algo, run.env), []).append(final_return(run, fraction))
-    return {key: (float(np.mean(values)), float(np.std(values)), len(values)) for key, values in groups.items()}
+    return {key: (float(np.mean(values)), sample_std(values), len(values)) for key, values in groups.items()}
 
 
 def curves(runs, algo, env):
@@ -137,10 +154,11 @@ def curves(runs, algo, env):
 
 def normalized_scores(runs, random_returns, fraction=0.1):
     """Each run's final return on a scale that the five tasks share: 0 is a uniformly random policy's
-    average return on the task, 1 the best mean final return that any algorithm reached there.
+    average return on the task, 1 the best mean final return that any of the algorithms in ``runs`` reached
+    there (the book's page passes spinup_lite's six only, so SB3 does not set the scale).
 
     Args:
-        runs (list of BenchRun): the runs (the best is taken among them).
+        runs (list of BenchRun): the runs (the best is taken among them, and only among them).
         random_returns (dict): env folder spelling (``'hopper-v5'``) -> a random policy's average return.
 
     Returns:
@@ -210,7 +228,9 @@ def task_id(env):
 
 def random_policy_return(env_id, episodes=10, seed=0):
     """The average return of uniformly random actions on ``env_id`` over ``episodes`` episodes (the zero of
-    :func:`normalized_scores`)."""
+    :func:`normalized_scores`). The book does not simulate it at build time: ``bench/random_returns.py``
+    writes these numbers for the suite's tasks into ``book/data/bench/random_returns.json``, which the
+    benchmarks page reads."""
     import gymnasium as gym
 
     env = gym.make(env_id)

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 import statistics
 import subprocess
 import sys
@@ -91,7 +92,17 @@ def test_final_returns_table_recomputed_from_a_progress_file():
     mean, std, n = table[(run.algo, run.env)]
     assert n == len(per_seed)
     assert mean == pytest.approx(statistics.fmean(per_seed), rel=1e-12)
-    assert std == pytest.approx(statistics.pstdev(per_seed), rel=1e-9, abs=1e-9)
+    assert std == pytest.approx(statistics.stdev(per_seed) if len(per_seed) > 1 else 0.0, rel=1e-9, abs=1e-9)
+
+
+def test_committed_random_returns_cover_the_tasks_and_are_reproduced():
+    """book/data/bench/random_returns.json (python bench/random_returns.py) holds one number per task, and
+    recomputing one of them (Hopper: its random episodes are short) gives the committed value."""
+    committed = json.loads((REPO_ROOT / "book" / "data" / "bench" / "random_returns.json").read_text())
+    assert set(committed["returns"]) == {env.lower() for env in suite.ENVS}
+    assert committed["command"] == "python bench/random_returns.py"
+    again = benchmark.random_policy_return("Hopper-v5", episodes=committed["episodes"], seed=committed["seed"])
+    assert again == pytest.approx(committed["returns"]["hopper-v5"], rel=1e-9)
 
 
 def test_the_page_draws_its_numbers_from_the_data_not_from_prose():
@@ -100,13 +111,16 @@ def test_the_page_draws_its_numbers_from_the_data_not_from_prose():
         text = (REPO_ROOT / "book" / language / "benchmarks.md").read_text(encoding="utf-8")
         assert 'book_data("bench/course")' in text
         assert "benchmark.final_returns(runs)" in text and "benchmark.iqm_with_interval" in text
+        assert "random_returns.json" in text and "random_policy_return(" not in text   # read, not simulated
 
 
-def synthetic_run(folder: Path, epochs: int, steps_per_epoch: int, metric: str, final: float) -> None:
+def synthetic_run(folder: Path, epochs: int, steps_per_epoch: int, metric: str, final: float,
+                  seconds_per_epoch: float = 30.0) -> None:
     """A finished run whose metric is ``final`` at every epoch (so its final return is ``final``)."""
     folder.mkdir(parents=True)
     rows = ["Epoch\t%s\tTotalEnvInteracts\tTime" % metric]
-    rows += ["%d\t%r\t%d\t%r" % (i, final, (i + 1) * steps_per_epoch, 30.0 * (i + 1)) for i in range(epochs)]
+    rows += ["%d\t%r\t%d\t%r" % (i, final, (i + 1) * steps_per_epoch, seconds_per_epoch * (i + 1))
+             for i in range(epochs)]
     (folder / "progress.txt").write_text("\n".join(rows) + "\n")
     (folder / "config.json").write_text(json.dumps(dict(epochs=epochs, steps_per_epoch=steps_per_epoch)))
 
@@ -125,16 +139,20 @@ def test_the_page_runs_every_branch_on_complete_data(tmp_path):
     for name in ("spinup_lite", "bench"):
         (course / name).symlink_to(REPO_ROOT / name, target_is_directory=True)
     data = course / "book" / "data" / "bench" / "course"
+    data.mkdir(parents=True)
+    (data.parent / "random_returns.json").write_text((REPO_ROOT / "book" / "data" / "bench" /
+                                                      "random_returns.json").read_text())
     budget = suite.BUDGETS["course"]
     finals = {"vpg": 100.0, "trpo": 200.0, "ppo": 300.0, "ddpg": 400.0, "td3": 500.0, "sac": 600.0,
-              "sb3-ppo": 300.0, "sb3-sac": 300.0, "sb3-td3": 250.0}
+              "sb3-ppo": 300.0, "sb3-sac": 595.0, "sb3-td3": 495.0}
     for algo, final in finals.items():
         family = suite.OFF_POLICY if algo in ("ddpg", "td3", "sac", "sb3-sac", "sb3-td3") else suite.ON_POLICY
         settings = budget.settings(family)
         for seed in budget.seeds[family]:
             name = f"{algo}_hopper-v5"
             synthetic_run(data / name / f"{name}_s{seed}", settings["epochs"], settings["steps_per_epoch"],
-                          suite.METRIC[family], final + seed)
+                          suite.METRIC[family], final + seed,
+                          seconds_per_epoch=100.0 if family == suite.OFF_POLICY else 3.0)
     notebook = nbformat.read(REPO_ROOT / "notebooks" / "en" / "benchmarks.ipynb", as_version=4)
     NotebookClient(notebook, timeout=300, resources={"metadata": {"path": str(course / "notebooks" / "en")}}).execute()
     text = "".join(output.get("text", "") + output.get("data", {}).get("text/markdown", "")
@@ -143,7 +161,12 @@ def test_the_page_runs_every_branch_on_complete_data(tmp_path):
     assert "tasks in the aggregate: Hopper-v5" in text
     # SAC has the best mean on Hopper (610 with seeds 0, 10, 20): its normalised scores straddle 1.
     assert "SAC   IQM  1.00" in text
-    # Our PPO (310 on average) over SB3's (310): ratio 1.00; TD3 (510) over SB3's TD3 (260): 1.96.
-    assert "| Hopper-v5 | PPO 310 ± 8 (3) | 310 ± 8 (3) | 1.00 |" in text
-    assert "| Hopper-v5 | TD3 510 ± 8 (3) | 260 ± 8 (3) | 1.96 |" in text
+    # Our PPO (310 on average) over SB3's (310): ratio 1.00; TD3 (510) over SB3's TD3 (505): 1.01. The
+    # spread of seeds 0, 10, 20 is their sample standard deviation, 10 (the population one would be 8).
+    assert "| Hopper-v5 | PPO 310 ± 10 (3) | 310 ± 10 (3) | 1.00 |" in text
+    assert "| Hopper-v5 | TD3 510 ± 10 (3) | 505 ± 10 (3) | 1.01 |" in text
+    assert "epochs in a final return: on-policy 13, off-policy 1" in text
+    # A synthetic on-policy run takes 125 epochs of 3 s (6.25 min), an off-policy one 10 of 100 s (16.7 min).
+    assert re.search(r"SAC\s+16\.7\s+2\.7×", text) and re.search(r"PPO\s+6\.2\s*\n", text)
+    assert "77% of it off-policy" in text
     assert "training time of the 27 finished runs" in text

@@ -53,11 +53,28 @@ def test_final_returns_table_and_curves(tmp_path):
     for seed, last in ((0, 10.0), (10, 20.0)):
         write_run(tmp_path, "ddpg", "ant-v5", seed, [0.0, last], 10000, metric="AverageTestEpRet")
     runs = benchmark.load_runs(str(tmp_path))
-    assert benchmark.final_returns(runs) == {("ddpg", "ant-v5"): (15.0, 5.0, 2)}
+    # The sample standard deviation (ddof=1): sqrt(((10 - 15)**2 + (20 - 15)**2) / (2 - 1)) = sqrt(50).
+    assert benchmark.final_returns(runs) == {("ddpg", "ant-v5"): (15.0, pytest.approx(50 ** 0.5), 2)}
     steps, returns = benchmark.curves(runs, "ddpg", "ant-v5")
     assert list(steps) == [10000, 20000] and returns.shape == (2, 2)
     with pytest.raises(KeyError):
         benchmark.curves(runs, "sac", "ant-v5")
+
+
+def test_sample_std_is_the_ddof_1_formula_and_0_for_one_value():
+    # A known answer: the squares sum to 32 around the mean 5; 32 / 7 under ddof=1 (32 / 8 = 4 under ddof=0).
+    values = [2, 4, 4, 4, 5, 5, 7, 9]
+    assert benchmark.sample_std(values) == pytest.approx((32 / 7) ** 0.5)
+    assert np.std(values) == 2.0                      # the population formula the page used to print
+    assert benchmark.sample_std([3.0]) == 0.0         # one seed: no spread to estimate
+
+
+def test_final_window_counts_the_epochs_of_the_last_tenth(tmp_path):
+    # The course budget: 125 epochs of 4000 steps -> (450000, 500000] holds 13 epochs; 10 of 10000 -> 1.
+    on = benchmark.load_run(str(write_run(tmp_path, "ppo", "ant-v5", 0, [0.0] * 125, 4000)))
+    off = benchmark.load_run(str(write_run(tmp_path, "sac", "ant-v5", 0, [0.0] * 10, 10000,
+                                           metric="AverageTestEpRet")))
+    assert benchmark.final_window(on) == 13 and benchmark.final_window(off) == 1
 
 
 def test_normalized_scores_put_random_at_zero_and_the_best_mean_at_one(tmp_path):
