@@ -14,6 +14,7 @@ parts:
       - file: book/en/plotting
   - caption: Introduction to RL
     chapters:
+      - file: book/en/notation
       - file: book/en/rl_intro1
       - file: book/en/rl_intro2
       - file: book/en/rl_intro3
@@ -52,6 +53,7 @@ parts:
       - file: book/zh/plotting
   - caption: 强化学习入门
     chapters:
+      - file: book/zh/notation
       - file: book/zh/rl_intro1
       - file: book/zh/rl_intro2
       - file: book/zh/rl_intro3
