@@ -45,7 +45,7 @@ def sample_action(logits_net: nn.Module, obs: np.ndarray) -> int:
     """One action drawn from pi(.|obs) for ``obs`` of shape ``[obs_dim]``.
 
     The same distribution as ``get_policy(logits_net, obs).sample()``, drawn without building a
-    Categorical object: about half the cost, and acting is most of the training time.
+    Categorical object at every environment step (the loss, computed once per batch, still uses one).
     """
     with torch.no_grad():  # acting needs no gradient; the update recomputes log pi on the whole batch
         probs = torch.softmax(logits_net(torch.as_tensor(obs, dtype=torch.float32)), dim=-1)
