@@ -217,6 +217,21 @@ def pytest_configure(config):
     check_twins_have_distinct_kernelspecs(paths)
     cache = open_cache(cache_dir(config), inputs_fingerprint(root))
     config._nbval_cached = set() if config.getoption("nbval_rerun") else cached_notebooks(cache, paths)
+    cache_pages_without_code(config, cache, [path for path in paths if str(path) not in config._nbval_cached])
+
+
+def cache_pages_without_code(config, cache, paths) -> None:
+    """A notebook with no code cell (a page of prose and maths) has nothing to execute and gives nbval no
+    item: it goes into the cache as it is, so that the build does not start a kernel for it either."""
+    import nbformat
+    from jupyter_cache.base import CacheBundleIn
+
+    for path in paths:
+        notebook = nbformat.read(path, as_version=4)
+        if not any(cell.cell_type == "code" for cell in notebook.cells):
+            with CacheLock(cache_dir(config).parent / (cache_dir(config).name + "-lock")):
+                cache.cache_notebook_bundle(CacheBundleIn(notebook, str(path), data={"execution_seconds": 0.0}),
+                                            check_validity=False, overwrite=True)
 
 
 @pytest.hookimpl(optionalhook=True)

@@ -79,6 +79,16 @@ def test_each_language_runs_once_in_its_folder_and_the_build_finds_its_own_outpu
     assert "2 notebook(s) executed" in result.stdout
 
 
+def test_a_page_without_code_is_cached_as_it_is_so_the_build_executes_nothing(tmp_path):
+    make_course(tmp_path)
+    prose = read_myst_markdown_notebook(page("en", "x = 1").split("```{code-cell}")[0] + "Only prose and $x^2$.\n")
+    nbformat.write(prose, tmp_path / "notebooks" / "en" / "prose.ipynb")
+    assert run_notebooks(tmp_path).returncode == 0
+    cache = get_cache(str(tmp_path / "_build" / ".jupyter_cache"))
+    assert len(cache.list_cache_records()) == 3
+    cache.match_cache_notebook(prose)   # the build's lookup finds it: raises KeyError otherwise
+
+
 def test_a_second_run_with_unchanged_code_executes_nothing_and_changed_code_runs_again(tmp_path):
     make_course(tmp_path)
     assert run_notebooks(tmp_path).returncode == 0
