@@ -15,7 +15,6 @@ export MUJOCO_GL="${MUJOCO_GL:-egl}"
 # a 2-core machine, and two threads each made training up to ten times slower (spin-waiting).
 export OMP_NUM_THREADS="${OMP_NUM_THREADS:-1}"
 workers="${PYTEST_WORKERS:-2}"
-timeout="$(python -c 'import yaml; print((yaml.safe_load(open("_config.yml"))["execute"] or {}).get("timeout", 300))')"
 
 phases=()
 phase_name=""
@@ -40,8 +39,7 @@ step pytest "unit, learning and bilingual tests"
 python -m pytest tests -n "$workers" --dist worksteal -p no:cacheprovider --durations=20
 
 step notebooks "notebooks (nbval, once per language) and the exercises' reference solutions and templates"
-python -m pytest notebooks exercises --nbval-lax --nbval-current-env --nbval-cell-timeout="$timeout" \
-    -n "$workers" --dist loadfile --no-loadscope-reorder -p no:cacheprovider --durations=10
+python scripts/book/execute.py --workers "$workers" notebooks exercises
 
 step build "book build"
 scripts/book/build.sh

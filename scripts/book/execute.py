@@ -31,7 +31,8 @@ NO_TESTS_RAN = 5  # pytest's exit status when every item was deselected
 def pytest_command(paths, workers: int, rerun: bool = False, timeout: int = 300) -> list[str]:
     """The pytest command line that executes ``paths`` (notebooks or folders) with nbval."""
     command = [sys.executable, "-m", "pytest", "--nbval-lax", "--nbval-current-env",
-               f"--nbval-cell-timeout={timeout}", "-p", "no:cacheprovider", "-q", "--no-header", "-rfE"]
+               f"--nbval-cell-timeout={timeout}", "-p", "no:cacheprovider", "-q", "--no-header", "-rfE",
+               "--durations=10"]
     if workers > 1:
         command += ["-n", str(workers), "--dist", "loadfile", "--no-loadscope-reorder"]
     if rerun:
@@ -41,7 +42,9 @@ def pytest_command(paths, workers: int, rerun: bool = False, timeout: int = 300)
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("notebooks", nargs="*", help="only these notebooks (default: every one under notebooks/)")
+    parser.add_argument("notebooks", nargs="*",
+                        help="only these notebooks or folders (default: notebooks/); scripts/test.sh adds "
+                             "exercises/, whose tests then run in the same session")
     parser.add_argument("--workers", type=int, default=int(os.environ.get("BOOK_WORKERS", "2")),
                         help="notebooks executed at once (default 2, or $BOOK_WORKERS)")
     parser.add_argument("--rerun", action="store_true", help="execute also the notebooks the cache holds")

@@ -102,9 +102,11 @@ def inputs_fingerprint(root: Path, inputs=INPUTS) -> str:
 
 
 class CacheLock:
-    """One writer at a time (two xdist workers share the cache's SQLite database and files)."""
+    """One writer at a time for the cache in ``cache_folder`` (two xdist workers share its SQLite database and
+    files). The lock file lives beside the cache, so that emptying the cache leaves it alone."""
 
-    def __init__(self, folder: Path):
+    def __init__(self, cache_folder: Path):
+        folder = cache_folder.parent / (cache_folder.name + "-lock")
         folder.mkdir(parents=True, exist_ok=True)
         self.path = folder / ".lock"
 
@@ -123,7 +125,7 @@ def open_cache(folder: Path, fingerprint: str):
     ``fingerprint``."""
     from jupyter_cache import get_cache
 
-    with CacheLock(folder.parent / (folder.name + "-lock")):
+    with CacheLock(folder):
         stamp = folder / FINGERPRINT_FILE
         if folder.exists() and (not stamp.is_file() or stamp.read_text().strip() != fingerprint):
             shutil.rmtree(folder)
@@ -229,7 +231,7 @@ def cache_pages_without_code(config, cache, paths) -> None:
     for path in paths:
         notebook = nbformat.read(path, as_version=4)
         if not any(cell.cell_type == "code" for cell in notebook.cells):
-            with CacheLock(cache_dir(config).parent / (cache_dir(config).name + "-lock")):
+            with CacheLock(cache_dir(config)):
                 cache.cache_notebook_bundle(CacheBundleIn(notebook, str(path), data={"execution_seconds": 0.0}),
                                             check_validity=False, overwrite=True)
 
@@ -319,7 +321,7 @@ def store_executed_notebook(config, state, seconds: float) -> None:
         cell.outputs = [strip_for_notebook(output, count) for output in (item.test_outputs or [])]
     nbformat.validate(notebook)
     folder = cache_dir(config)
-    with CacheLock(folder.parent / (folder.name + "-lock")):
+    with CacheLock(folder):
         get_cache(str(folder)).cache_notebook_bundle(
             CacheBundleIn(notebook, str(cells[0].parent.fspath), data={"execution_seconds": seconds}),
             check_validity=False, overwrite=True)
