@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from spinup_lite.utils.errors import UserError
-from spinup_lite.utils.run_utils import _whole_rows
+from spinup_lite.utils.grid_runs import _whole_rows
 
 ON_POLICY_METRIC, OFF_POLICY_METRIC = "AverageEpRet", "AverageTestEpRet"
 RUN_FOLDER = re.compile(r"^(?P<name>(?P<algo>[a-z0-9-]+)_(?P<env>[a-z0-9-]+))_s(?P<seed>\d+)$")
@@ -62,7 +62,7 @@ class BenchRun:
 
 def read_progress_columns(path):
     """``{column: np.ndarray of floats}`` from a tab-separated progress file, whole rows only (the rows that
-    :func:`spinup_lite.utils.run_utils.run_state` counts as epochs)."""
+    :func:`spinup_lite.utils.grid_runs.run_state` counts as epochs)."""
     header, rows = _whole_rows(path)
     return {name: np.array([float(row[i]) for row in rows]) for i, name in enumerate(header)}
 

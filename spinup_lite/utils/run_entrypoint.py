@@ -1,4 +1,4 @@
-"""What :func:`spinup_lite.utils.run_utils.call_experiment` runs in a fresh Python process.
+"""What :func:`spinup_lite.utils.experiment.call_experiment` runs in a fresh Python process.
 
     python -m spinup_lite.utils.run_entrypoint [--num_cpu N] ENCODED_THUNK
 
@@ -75,7 +75,7 @@ def die_with_parent():
 
 
 def decode_thunk(encoded):
-    """Inverse of ``run_utils._encode_thunk``: the function that was serialized."""
+    """Inverse of ``experiment._encode_thunk``: the function that was serialized."""
     import cloudpickle
 
     return cloudpickle.loads(zlib.decompress(base64.urlsafe_b64decode(encoded.encode("ascii"))))

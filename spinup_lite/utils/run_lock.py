@@ -1,6 +1,6 @@
 """One writer per run folder: a lock file that the operating system releases when its holder dies.
 
-Whoever writes a run folder holds ``RUN_DIR/run.lock``: the launcher (:func:`~spinup_lite.utils.run_utils.
+Whoever writes a run folder holds ``RUN_DIR/run.lock``: the launcher (:func:`~spinup_lite.utils.experiment.
 call_experiment`) for the whole life of its training subprocess, or the :class:`~spinup_lite.utils.logx.Logger`
 of a training function called directly from Python. A second writer (another training, or ``--resume``) gets a
 :class:`~spinup_lite.utils.errors.UserError` naming the process that holds it.

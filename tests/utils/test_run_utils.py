@@ -8,7 +8,7 @@ import pytest
 import torch
 
 import spinup_lite.user_config as user_config
-from spinup_lite.utils import run_utils
+from spinup_lite.utils import experiment, grid_runner, run_utils
 from spinup_lite.utils.errors import UserError
 from spinup_lite.utils.run_utils import (ExperimentFailed, ExperimentGrid, call_experiment, default_shorthand,
                                          read_launch_file, setup_logger_kwargs, value_to_str)
@@ -232,7 +232,7 @@ def test_grid_run_with_a_parameter_of_functions(tmp_path):
 
 def test_grid_run_waits_as_configured(tmp_path, monkeypatch):
     slept = []
-    monkeypatch.setattr(run_utils.time, "sleep", slept.append)
+    monkeypatch.setattr(grid_runner.time, "sleep", slept.append)
     grid = ExperimentGrid("wait")
     grid.add("seed", [0, 1])
     monkeypatch.setenv("SPINUP_LITE_WAIT", "2.5")
@@ -312,7 +312,7 @@ def test_call_experiment_with_two_processes(tmp_path):
 
 
 def test_num_cpu_auto_and_bad_values(monkeypatch):
-    monkeypatch.setattr(run_utils.os, "cpu_count", lambda: 6)
+    monkeypatch.setattr(experiment.os, "cpu_count", lambda: 6)
     assert run_utils.resolve_num_cpu("auto") == 6
     assert run_utils.resolve_num_cpu(3) == 3
     for bad in (0, -1, 2.0, "two", True):
