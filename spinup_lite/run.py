@@ -11,19 +11,29 @@ shorthand for run names can follow a flag in brackets (``--hid[h] [32,32] [64,32
 sets one entry of a dict argument (``--ac_kwargs:hidden_sizes [32,32]``), and values are read by
 :func:`spinup_lite.utils.safe_eval.safe_eval`: literals and torch.nn activation classes, never code.
 """
-import difflib
+import signal
+
+if __name__ == "__main__" and hasattr(signal, "pthread_sigmask"):
+    # Hold a Ctrl-C back while this module loads: from its first line, main() answers it with one line.
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+
+import difflib  # noqa: E402 - after the line above on purpose
 import importlib
 import importlib.util
 import inspect
 import os.path as osp
 import re
+import shlex
 import sys
 
 import spinup_lite
+from spinup_lite.utils import interrupts
 from spinup_lite.utils.errors import UserError
 from spinup_lite.utils.run_lock import check_not_locked
-from spinup_lite.utils.run_utils import ExperimentFailed, ExperimentGrid, call_experiment, read_launch_file
+from spinup_lite.utils.run_utils import (ExperimentFailed, ExperimentGrid, call_experiment, read_launch_file,
+                                         run_state)
 from spinup_lite.utils.safe_eval import safe_eval
+from spinup_lite.utils.static_signature import read_parameters
 
 ALGORITHMS = tuple(spinup_lite.ALGOS)
 # Algorithms that can split their work over several processes (--cpu N). The off-policy ones keep one
@@ -42,8 +52,8 @@ FLAG_ALIASES = {
     "cpu": "num_cpu",
     "dt": "datestamp",
 }
-# Flags that configure the launch rather than the algorithm; each takes one value.
-CONFIG_FLAGS = ("num_cpu", "exp_name", "data_dir", "datestamp")
+# Flags that configure the launch rather than the algorithm; each takes one value (the switches none).
+CONFIG_FLAGS = ("num_cpu", "exp_name", "data_dir", "datestamp", "incremental")
 # Arguments that the launcher fills in itself.
 LAUNCHER_FILLED = {
     "env_fn": "give the environment with --env ENV_ID (env_fn can only be passed from a Python script)",
@@ -66,6 +76,8 @@ Every keyword argument of the algorithm is a flag; several values run one experi
   python -m spinup_lite.run ppo --env CartPole-v1 --exp_name cartpole --seed 0 10 --clip_ratio 0.1 0.2
 Special flags: --env/--env_name, --hid (= --ac_kwargs:hidden_sizes), --act (= --ac_kwargs:activation,
 e.g. torch.nn.ReLU), --cpu/--num_cpu N|auto, --exp_name, --data_dir, --datestamp/--dt.
+--incremental continues a grid (or one run) that was stopped: the same command line with --incremental
+skips the runs that are done, resumes the interrupted ones and starts the others.
 A shorthand for folder names goes in brackets: --hid[h] [32,32] [64,32].
 `python -m spinup_lite.run ALGO --help` shows every argument of ALGO; `test_policy --help`, `plot --help` too.
 """
@@ -135,13 +147,34 @@ def _suggest(word, choices, prefix=""):
 # Algorithms and environments
 # ----------------------------------------------------------------------------------------------------------
 
-def load_algorithm(name):
-    """The training function ``spinup_lite.<name>``, imported only now (importing torch takes a while)."""
+def check_algorithm_name(name):
+    """Raise a UserError (with the closest name) unless ``name`` is one of spinup_lite's algorithms."""
     if name not in ALGORITHMS:
         raise UserError("unknown algorithm %r%s; choose one of %s, or the subcommands %s"
                         % (name, _suggest(name, ALGORITHMS + tuple(SUBCOMMANDS)), ", ".join(ALGORITHMS),
                            " and ".join(SUBCOMMANDS)))
+
+
+def load_algorithm(name):
+    """The training function ``spinup_lite.<name>``, imported only now (importing torch takes a while)."""
+    check_algorithm_name(name)
     return getattr(spinup_lite, name)
+
+
+def algorithm_parameters(name):
+    """``{name: inspect.Parameter}`` of algorithm ``name``, without importing it unless it is imported already.
+
+    The flags are checked against these before torch is imported, so that a mistake is answered at once.
+    The defaults that are code (``actor_critic=core.MLPActorCritic``) are stand-ins
+    (:class:`~spinup_lite.utils.static_signature.CodeDefault`); names, order and literal defaults are the
+    function's own (tests/test_run.py compares them with ``inspect.signature``).
+    """
+    check_algorithm_name(name)
+    loaded = vars(spinup_lite).get(name)
+    if loaded is not None:
+        return dict(inspect.signature(loaded).parameters)
+    path = osp.join(osp.dirname(osp.abspath(spinup_lite.__file__)), "algos", name, name + ".py")
+    return read_parameters(path, name)
 
 
 def check_env_id(env_id):
@@ -256,7 +289,7 @@ def _parse_num_cpu(flag, algo):
     return value
 
 
-def _parse_datestamp(flag):
+def _parse_switch(flag):
     if not flag.values:
         return True
     value = safe_eval(_single_value(flag, "True or False, or nothing"))
@@ -275,28 +308,28 @@ def print_algorithm_help(algo):
     print("%s%s\n" % (algo, inspect.signature(fn)))
     print(inspect.getdoc(fn) or "(no docstring)")
     print("\nLauncher flags (besides the arguments above): --env ENV_ID, --hid [64,64], --act torch.nn.Tanh, "
-          "--cpu N|auto%s, --exp_name NAME (default cmd_%s), --data_dir DIR, --datestamp."
+          "--cpu N|auto%s, --exp_name NAME (default cmd_%s), --data_dir DIR, --datestamp, --incremental."
           % ("" if algo in PARALLEL_ALGORITHMS else " (1 only for " + algo + ")", algo))
 
 
 def build_grid(algo, tokens):
     """Read the flags of ``ALGO ...`` and return ``(grid, fn, run_kwargs)`` ready for ``grid.run``.
 
-    Everything is checked here, before anything is launched.
+    Everything is checked here, before anything is launched; the flags even before the algorithm (and torch)
+    is imported, the environments before torch too.
     """
-    fn = load_algorithm(algo)
-    parameters = inspect.signature(fn).parameters
+    parameters = algorithm_parameters(algo)
     flags = parse_flags(tokens)
 
-    config = dict(num_cpu=1, exp_name="cmd_" + algo, data_dir=None, datestamp=False)
+    config = dict(num_cpu=1, exp_name="cmd_" + algo, data_dir=None, datestamp=False, incremental=False)
     for key in CONFIG_FLAGS:
         flag = flags.pop(key, None)
         if flag is None:
             continue
         if key == "num_cpu":
             config[key] = _parse_num_cpu(flag, algo)
-        elif key == "datestamp":
-            config[key] = _parse_datestamp(flag)
+        elif key in ("datestamp", "incremental"):
+            config[key] = _parse_switch(flag)
         else:
             config[key] = _single_value(flag, "a name" if key == "exp_name" else "a folder")
     if "resume" in flags:
@@ -304,7 +337,7 @@ def build_grid(algo, tokens):
                         "python -m spinup_lite.run --resume RUN_DIR [--epochs N]")
 
     valid = sorted(set(parameters) - set(LAUNCHER_FILLED)) + ["env", "hid", "act", "cpu", "exp_name",
-                                                                 "data_dir", "datestamp"]
+                                                                 "data_dir", "datestamp", "incremental"]
     grid = ExperimentGrid(name=config["exp_name"])
     for key, flag in flags.items():
         top = key.split(":")[0]
@@ -320,13 +353,14 @@ def build_grid(algo, tokens):
             raise UserError("%s was given no value; write it as %s VALUE [VALUE ...]" % (flag.text, flag.text))
         named = NAMED_VALUES.get(algo, {}).get(key, ())
         values = [check_value(flag, safe_eval(text), parameters, named) for text in flag.values]
-        if key == "env_name":
-            for env_id in values:
-                check_env_id(env_id)
         grid.add(key, values, shorthand=flag.shorthand)
+    for env_id in grid.vals[grid.keys.index("env_name")] if "env_name" in grid.keys else ():
+        check_env_id(env_id)   # after the other flags: it imports gymnasium
     if "env_name" not in grid.keys:
         raise UserError("say which environment to train on with --env ENV_ID, e.g. --env CartPole-v1")
-    run_kwargs = dict(num_cpu=config["num_cpu"], data_dir=config["data_dir"], datestamp=config["datestamp"])
+    fn = load_algorithm(algo)
+    run_kwargs = dict(num_cpu=config["num_cpu"], data_dir=config["data_dir"], datestamp=config["datestamp"],
+                      incremental=config["incremental"])
     return grid, fn, run_kwargs
 
 
@@ -343,12 +377,11 @@ def resume(tokens, algo=None):
     check_not_locked(run_dir)  # a run still going is the first thing to know about
     launch = read_launch_file(run_dir)
     checkpoint = osp.join(run_dir, "pyt_save", "checkpoint.pt")
-    if not osp.isfile(checkpoint):
-        raise UserError("cannot resume %s: it has no pyt_save/checkpoint.pt (the run stopped before its first "
-                        "epoch ended); start it again instead" % run_dir)
-    from spinup_lite.utils.logx import DAMAGED_CHECKPOINT_ADVICE, check_torch_file
+    has_checkpoint = osp.isfile(checkpoint)
+    if has_checkpoint:
+        from spinup_lite.utils.logx import DAMAGED_CHECKPOINT_ADVICE, check_torch_file
 
-    check_torch_file(checkpoint, DAMAGED_CHECKPOINT_ADVICE)
+        check_torch_file(checkpoint, DAMAGED_CHECKPOINT_ADVICE)
     if launch.get("not_saved"):
         raise UserError("cannot resume %s from the command line: launch.json could not record %s; call the "
                         "training function again with logger_kwargs=dict(output_dir=..., resume=True)"
@@ -371,7 +404,10 @@ def resume(tokens, algo=None):
         kwargs["epochs"] = epochs
     if launch.get("env_name") is not None:
         kwargs["env_name"] = launch["env_name"]
-    logger_kwargs = dict(output_dir=run_dir, exp_name=launch["exp_name"], resume=True)
+    logger_kwargs = dict(output_dir=run_dir, exp_name=launch["exp_name"], resume=has_checkpoint)
+    if not has_checkpoint:
+        print("Note: %s has no pyt_save/checkpoint.pt (it stopped before its first epoch ended), so it starts "
+              "again from the beginning, with the arguments of its launch.json" % run_dir, flush=True)
     call_experiment(launch["exp_name"], fn, seed=launch["seed"], num_cpu=launch["num_cpu"],
                     logger_kwargs=logger_kwargs, **kwargs)
 
@@ -398,30 +434,64 @@ def _dispatch(argv):
         raise UserError("the first word must be an algorithm (%s), a subcommand (%s) or --resume, got %s"
                         % (", ".join(ALGORITHMS), ", ".join(SUBCOMMANDS), command))
     algo = command
-    load_algorithm(algo)  # unknown names fail here, before the flags are looked at
+    check_algorithm_name(algo)  # unknown names fail here, before the flags are looked at
     if any(token in ("-h", "--help") for token in rest):
         print_algorithm_help(algo)
         return 0
     if any(token == "--resume" or token.startswith("--resume=") for token in rest):
         return resume(rest, algo=algo) or 0
     grid, fn, run_kwargs = build_grid(algo, rest)
-    grid.run(fn, **run_kwargs)
+    try:
+        grid.run(fn, **run_kwargs)
+    except KeyboardInterrupt as interrupt:
+        if run_kwargs["incremental"] or len(grid.variants()) > 1:
+            interrupt.grid_argv = argv   # the line after it tells how to continue the whole grid
+        raise
     return 0
 
 
+def _what_was_kept(run_dir):
+    """How far the run in ``run_dir`` got, for the line after Ctrl-C or a write that failed."""
+    _, epochs, _ = run_state(run_dir, None)
+    if not osp.isdir(run_dir):
+        return "nothing was saved"
+    if osp.isfile(osp.join(run_dir, "pyt_save", "checkpoint.pt")):
+        return "%d whole epoch(s) in progress.txt and the last checkpoint are kept" % epochs
+    return "no checkpoint was saved yet, so it starts again from the beginning"
+
+
+def interruption_line(interrupt, argv):
+    """The one line after Ctrl-C: which run stopped, what it kept, and the command that continues it."""
+    run_dir = getattr(interrupt, "output_dir", None)
+    grid_argv = getattr(interrupt, "grid_argv", None)
+    if grid_argv is not None:
+        command = ["python", "-m", "spinup_lite.run"] + list(grid_argv)
+        if not any(word == "--incremental" or word.startswith("--incremental=") for word in grid_argv):
+            command.append("--incremental")
+        where = ("the grid stopped in the run %s (%s)" % (run_dir, _what_was_kept(run_dir)) if run_dir
+                 else "the grid stopped between two runs")
+        return "%s; continue it with: %s (finished runs are skipped)" % (where, shlex.join(command))
+    if run_dir is None:
+        return "stopped before a run started; nothing was saved"
+    return ("the run %s stopped (%s); continue it with: python -m spinup_lite.run --resume %s"
+            % (run_dir, _what_was_kept(run_dir), shlex.quote(run_dir)))
+
+
 def main(argv=None):
-    """The ``spinup-lite`` command. Returns the exit code: 0, 2 for a usage error, or a failed run's code."""
+    """The ``spinup-lite`` command. Returns the exit code: 0, 2 for a usage error, 130 after Ctrl-C, or a failed
+    run's code."""
     argv = sys.argv[1:] if argv is None else list(argv)
-    try:
-        return _dispatch(argv)
-    except UserError as err:
-        print("spinup_lite: error: %s" % " ".join(str(err).split()), file=sys.stderr)
-        return 2
-    except ExperimentFailed as failure:
-        return failure.code  # the message was printed when it happened
-    except KeyboardInterrupt:
-        print("spinup_lite: interrupted", file=sys.stderr)
-        return 130
+    with interrupts.raise_once_on_sigint():   # the first Ctrl-C stops the run, a second one cannot cut this short
+        try:
+            return _dispatch(argv)
+        except UserError as err:
+            print("spinup_lite: error: %s" % " ".join(str(err).split()), file=sys.stderr)
+            return 2
+        except ExperimentFailed as failure:
+            return failure.code  # the message was printed when it happened
+        except KeyboardInterrupt as interrupt:
+            print("spinup_lite: interrupted: %s" % interruption_line(interrupt, argv), file=sys.stderr, flush=True)
+            return interrupts.INTERRUPTED_EXIT
 
 
 if __name__ == "__main__":

@@ -9,15 +9,18 @@ import json
 import os
 import os.path as osp
 import shlex
+import signal
 import subprocess
 import sys
 import zlib
 
-from spinup_lite.utils import checks, run_lock
+from spinup_lite.utils import checks, interrupts, run_lock, write_errors
 from spinup_lite.utils.errors import UserError
-from spinup_lite.utils.run_folder import check_output_dir, setup_logger_kwargs, write_launch_file
+from spinup_lite.utils.run_folder import LAUNCH_FILE, check_output_dir, setup_logger_kwargs, write_launch_file
 
 _RULE = "=" * 80
+# The exit status of a training subprocess after a UserError (run_entrypoint prints it as one line).
+USER_ERROR_EXIT = 2
 
 
 class ExperimentFailed(SystemExit):
@@ -41,6 +44,21 @@ class ExperimentFailed(SystemExit):
                else "exited with code %d" % self.returncode)
         return ("experiment %s failed: its process %s (its own messages are above); what it saved so far is "
                 "in %s" % (self.exp_name, how, self.output_dir))
+
+
+class RunInterrupted(KeyboardInterrupt):
+    """Ctrl-C (SIGINT) stopped an experiment; its subprocess has ended, and what it saved is kept.
+
+    It is a ``KeyboardInterrupt``, so a script's ``except KeyboardInterrupt`` still catches it.
+
+    Attributes:
+        exp_name (str), output_dir (str): which run stopped, and the folder to resume it from.
+    """
+
+    def __init__(self, exp_name, output_dir):
+        super().__init__(output_dir)
+        self.exp_name = exp_name
+        self.output_dir = output_dir
 
 
 def resolve_num_cpu(num_cpu):
@@ -148,8 +166,9 @@ def _run_in_subprocess(exp_name, thunk, num_cpu, output_dir, kwargs):
              "Processes:          %d" % num_cpu,
              "with these arguments:",
              json.dumps(convert_json(shown), indent=4, sort_keys=True)], color="cyan")
-    write_launch_file(output_dir, exp_name, thunk, seed, num_cpu,
-                      {key: value for key, value in kwargs.items() if key != "seed"})
+    with write_errors.writing(osp.join(output_dir, LAUNCH_FILE), "nothing was started", "run it again {when}"):
+        write_launch_file(output_dir, exp_name, thunk, seed, num_cpu,
+                          {key: value for key, value in kwargs.items() if key != "seed"})
 
     def thunk_with_env():
         # Runs inside the subprocess: only there is the environment made.
@@ -166,8 +185,31 @@ def _run_in_subprocess(exp_name, thunk, num_cpu, output_dir, kwargs):
     # lock for it (HELD_BY_LAUNCHER_ENV), so its logger does not try to take the lock a second time.
     env = dict(_subprocess_env(), **{PARENT_PID_ENV: str(os.getpid()),
                                      run_lock.HELD_BY_LAUNCHER_ENV: osp.realpath(output_dir)})
-    returncode = subprocess.run(command, env=env).returncode
+    process = None
+    try:
+        with interrupts.sigint_blocked():   # a Ctrl-C now waits until the subprocess has set up its handler
+            process = subprocess.Popen(command, env=env)
+        returncode = process.wait()
+    except KeyboardInterrupt:
+        if process is not None:
+            _stop(process)
+        raise RunInterrupted(exp_name, output_dir)
+    if returncode in (interrupts.INTERRUPTED_EXIT, -signal.SIGINT):   # SIGINT reached the subprocess alone
+        raise RunInterrupted(exp_name, output_dir)
     if returncode != 0:
         failure = ExperimentFailed(exp_name, output_dir, returncode)
-        print("spinup_lite: error: %s" % failure, file=sys.stderr, flush=True)
+        if returncode != USER_ERROR_EXIT:   # after a UserError the subprocess has said what is wrong, in one line
+            print("spinup_lite: error: %s" % failure, file=sys.stderr, flush=True)
         raise failure
+
+
+def _stop(process, grace=10.0):
+    """End a subprocess after Ctrl-C: SIGINT (in case only this process got it), then SIGKILL after ``grace``
+    seconds. Its handler exits at once, so the grace only matters if it hangs inside a long C call."""
+    if process.poll() is None:
+        process.send_signal(signal.SIGINT)
+        try:
+            process.wait(timeout=grace)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait()

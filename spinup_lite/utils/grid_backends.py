@@ -8,6 +8,7 @@ import os.path as osp
 import sys
 import time
 
+from spinup_lite.utils import interrupts, run_lock
 from spinup_lite.utils.errors import UserError
 from spinup_lite.utils.experiment import ExperimentFailed, call_experiment
 from spinup_lite.utils.grid_runs import RUN_DONE, RUN_PARTIAL, RUN_RUNNING
@@ -20,14 +21,33 @@ RUN_LOG_FILE = "stdout.txt"
 def _launch(run, options):
     """Start, continue or skip one run, in this process; returns the outcome word.
 
+    In an incremental grid, what to do is decided right before the run would start, not when the grid
+    started (another command may have trained it since), and under the run's lock: two commands that share
+    a data directory can never both decide to train the same run. A run whose lock another process holds is
+    left to it.
+
     Raises what :func:`call_experiment` raises.
     """
-    resume = False
-    if options["incremental"]:
-        state = run.refresh()   # decided now, not when the grid started: another grid may have run it since
-        if state in (RUN_DONE, RUN_RUNNING):
+    if not options["incremental"]:
+        return _start(run, options, resume=False)
+    try:
+        lock = run_lock.lock_run_dir(run.output_dir)
+    except UserError:
+        if run.refresh() == RUN_RUNNING:
+            return RUN_RUNNING
+        raise
+    try:
+        state = run.refresh()   # under the lock: no other process can start or finish it meanwhile
+        if state == RUN_DONE:
             return state
-        resume = state == RUN_PARTIAL
+        return _start(run, options, resume=state == RUN_PARTIAL)
+    finally:
+        if lock is not None:
+            lock.release()
+
+
+def _start(run, options, resume):
+    """One :func:`call_experiment` of ``run``, from its checkpoint when ``resume``; returns the outcome word."""
     kwargs = dict(run.kwargs)
     if resume:
         # The resume of `python -m spinup_lite.run --resume`: the same folder, with resume=True.
@@ -111,6 +131,8 @@ def _launch_in_worker(payload):
         return index, outcome, None, time.time() - start, 0
     except ExperimentFailed as failure:
         return index, "failed", str(failure), time.time() - start, failure.code
+    except KeyboardInterrupt:   # its training was stopped by Ctrl-C; the grid's own process says what next
+        return index, "failed", "interrupted", time.time() - start, interrupts.INTERRUPTED_EXIT
     except UserError as err:
         if run.refresh() == RUN_RUNNING:   # another process took its lock since we looked
             return index, "running", None, None, 0
@@ -123,6 +145,7 @@ def _pool_worker_init(parent_pid):
 
     os.environ[run_entrypoint.PARENT_PID_ENV] = str(parent_pid)
     run_entrypoint.die_with_parent()
+    interrupts.ignore_sigint()   # Ctrl-C: the training stops by itself, the pool's owner decides the rest
 
 
 def _run_in_pool(runs, todo, options, num_workers, progress):
@@ -136,8 +159,11 @@ def _run_in_pool(runs, todo, options, num_workers, progress):
     pool = concurrent.futures.ProcessPoolExecutor(num_workers, mp_context=multiprocessing.get_context("spawn"),
                                                   initializer=_pool_worker_init, initargs=(os.getpid(),))
     try:
-        futures = {pool.submit(_launch_in_worker, cloudpickle.dumps((index, runs[index], options))): index
-                   for index in todo}
+        # The workers start during submit(): with SIGINT held back, so that a Ctrl-C in their start-up waits
+        # for _pool_worker_init, which ignores it.
+        with interrupts.sigint_blocked():
+            futures = {pool.submit(_launch_in_worker, cloudpickle.dumps((index, runs[index], options))): index
+                       for index in todo}
         for future in concurrent.futures.as_completed(futures):
             try:
                 index, outcome, message, seconds, returncode = future.result()

@@ -12,8 +12,13 @@ A training function creates one :class:`EpochLogger` and uses it for everything 
   resumed run.
 
 Only the process with rank 0 prints or writes; statistics are computed over the values of all processes.
+A write that fails (a full disk, a read-only or vanished folder) raises a one-line UserError naming the file,
+what was kept and how to continue (:mod:`spinup_lite.utils.write_errors`); nothing half-written is left in
+place of a good file.
 """
 import atexit
+import contextlib
+import errno
 import importlib
 import json
 import os
@@ -24,7 +29,7 @@ import time
 import numpy as np
 import torch
 
-from spinup_lite.utils import parallel, run_lock
+from spinup_lite.utils import parallel, run_lock, write_errors
 from spinup_lite.utils.errors import UserError
 
 _COLORS = dict(gray=30, red=31, green=32, yellow=33, blue=34, magenta=35, cyan=36, white=37, crimson=38)
@@ -126,18 +131,40 @@ def make_env_from_json(desc, **make_kwargs):
     return gym.make(desc["id"], max_episode_steps=desc.get("max_episode_steps"), **kwargs)
 
 
-def _atomic_write(path, write):
-    """Write a file so that a crash mid-way leaves the previous version intact (tmp file + rename)."""
+def _atomic_write(path, write, binary=False):
+    """Write a file so that a crash mid-way leaves the previous version intact (tmp file + rename).
+
+    ``write(f)`` fills the open tmp file. If it fails (a full disk, say), the tmp file is removed again, so
+    that it takes no space, and the error goes on.
+    """
     tmp = path + ".tmp"
-    write(tmp)
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "wb" if binary else "w") as f:
+            write(f)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.remove(tmp)
+        raise
 
 
 def _atomic_json(path, data):
-    def write(tmp):
-        with open(tmp, "w") as f:
-            json.dump(data, f, indent=4, sort_keys=True)
-    _atomic_write(path, write)
+    _atomic_write(path, lambda f: json.dump(data, f, indent=4, sort_keys=True))
+
+
+def _atomic_torch(path, obj):
+    _atomic_write(path, lambda f: write_errors.torch_save(obj, f), binary=True)
+
+
+def _append_all(file, data):
+    """Append the bytes ``data`` to the unbuffered ``file``, all of them or up to the write that fails.
+
+    Unbuffered, so that a row the disk has no room for is not kept in memory and tried again at exit; a
+    row cut short by a full disk is left out when the run resumes, like one cut short by a crash.
+    """
+    view = memoryview(data)
+    while view:
+        view = view[file.write(view):]
 
 
 # What to do about a checkpoint.pt that cannot be read (the launcher's --resume says the same).
@@ -181,10 +208,7 @@ def load_torch_file(path, advice):
 
 
 def _write_lines(path, lines):
-    def write(tmp):
-        with open(tmp, "w") as f:
-            f.writelines(lines)
-    _atomic_write(path, write)
+    _atomic_write(path, lambda f: f.writelines(lines))
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -252,12 +276,19 @@ class Logger:
         self.log_current_row = {}
         self._saver = None
         self._run_lock = None
+        self._rows = 0                   # whole rows in the diagnostics file (for the message of a failed write)
+        self._checkpoint_epoch = None    # the epoch of the checkpoint on disk, None before the first
         if parallel.proc_id() != 0:
             return
-        os.makedirs(self.output_dir, exist_ok=True)
+        with self._writing(self.output_dir):
+            os.makedirs(self.output_dir, exist_ok=True)
         # Held as long as this logger lives (None when the launcher holds it for this process).
         self._run_lock = run_lock.lock_run_dir(self.output_dir)
         path = osp.join(self.output_dir, output_fname)
+        with self._writing(path):
+            self._open_progress(path, resume)
+
+    def _open_progress(self, path, resume):
         if resume:
             if not osp.exists(osp.join(self.output_dir, "pyt_save", "checkpoint.pt")):
                 raise UserError("cannot resume: %s has no pyt_save/checkpoint.pt; start a new run instead"
@@ -274,9 +305,53 @@ class Logger:
         elif osp.exists(path) and osp.getsize(path) > 0:
             print(colorize("Warning: %s already exists; it will be overwritten. Use a new exp_name or "
                            "data_dir to keep it, or resume=True to continue it." % path, "yellow", bold=True))
-        self.output_file = open(path, "a" if resume else "w")
+        # Binary and unbuffered: each row goes to the file in the call that logs it (see _append_all).
+        self.output_file = open(path, "ab" if resume else "wb", buffering=0)
         atexit.register(self.output_file.close)
         print(colorize("Logging data to %s" % self.output_file.name, "green", bold=True))
+
+    # --- writes that fail ---------------------------------------------------------------------------------
+
+    @contextlib.contextmanager
+    def _writing(self, path):
+        """Meanwhile a failed write of ``path`` (OSError) becomes the one-line UserError of :meth:`_cannot_write`.
+
+        A run folder deleted under the run counts as a failed write too, although writing would still work
+        (into the open progress file, which no longer has a name, and into a pyt_save/ made again): the run
+        would carry on and lose everything.
+        """
+        try:
+            if self._folder_deleted():
+                raise OSError(errno.ENOENT, "the run folder was deleted", path)
+            yield
+        except OSError as err:
+            raise self._cannot_write(path, err) from None
+
+    def _folder_deleted(self):
+        """True once the run folder, or the progress file this logger appends to, is gone from the disk."""
+        if self.output_file is None or self.output_file.closed:
+            return False
+        return not osp.isdir(self.output_dir) or os.fstat(self.output_file.fileno()).st_nlink == 0
+
+    def _cannot_write(self, path, err):
+        """What the user needs after a failed write: the file, the cause, what is kept, how to continue."""
+        folder = self.output_dir
+        if self._folder_deleted():
+            return write_errors.cannot_write(path, err, "nothing of this run is kept: its folder %s is gone" % folder,
+                                             "start it again")
+        checkpoint = self._checkpoint_epoch is not None
+        kept = "kept in %s: %d whole row(s) of progress.txt and %s" % (
+            folder, self._rows, "the checkpoint of epoch %d" % self._checkpoint_epoch if checkpoint
+            else "no checkpoint yet")
+        if os.environ.get(run_lock.HELD_BY_LAUNCHER_ENV) == osp.realpath(folder):
+            advice = "{when}, continue it with: python -m spinup_lite.run --resume %s%s" % (
+                folder, "" if checkpoint else " (it starts again from the beginning)")
+        elif checkpoint:
+            advice = ("{when}, continue it by calling the training function again with "
+                      "logger_kwargs=dict(output_dir=%r, resume=True)" % folder)
+        else:
+            advice = "start it again {when}"
+        return write_errors.cannot_write(path, err, kept, advice)
 
     # --- printing and diagnostics ------------------------------------------------------------------------
 
@@ -311,10 +386,12 @@ class Logger:
             rows.append(line)
             print("\n".join(rows), flush=True)
             if self.output_file is not None:
+                text = "\t".join(map(str, values)) + "\n"
                 if self.first_row:
-                    self.output_file.write("\t".join(self.log_headers) + "\n")
-                self.output_file.write("\t".join(map(str, values)) + "\n")
-                self.output_file.flush()
+                    text = "\t".join(self.log_headers) + "\n" + text
+                with self._writing(self.output_file.name):
+                    _append_all(self.output_file, text.encode())
+                self._rows += 1
         self.log_current_row.clear()
         self.first_row = False
 
@@ -328,7 +405,9 @@ class Logger:
         if self.exp_name is not None:
             config["exp_name"] = self.exp_name
         if parallel.proc_id() == 0:
-            _atomic_json(osp.join(self.output_dir, "config.json"), config)
+            path = osp.join(self.output_dir, "config.json")
+            with self._writing(path):
+                _atomic_json(path, config)
             print(colorize("Saving config:\n", "cyan", bold=True), json.dumps(config, indent=4, sort_keys=True))
 
     # --- the trained model -------------------------------------------------------------------------------
@@ -348,8 +427,10 @@ class Logger:
                     observation_space=space_to_json(observation_space),
                     action_space=space_to_json(action_space))
         if parallel.proc_id() == 0:
-            os.makedirs(osp.join(self.output_dir, "pyt_save"), exist_ok=True)
-            _atomic_json(osp.join(self.output_dir, "pyt_save", "model_info.json"), info)
+            path = osp.join(self.output_dir, "pyt_save", "model_info.json")
+            with self._writing(path):
+                os.makedirs(osp.dirname(path), exist_ok=True)
+                _atomic_json(path, info)
 
     def save_state(self, state_dict, itr=None):
         """Save the model (``pyt_save/model{itr}.pt``) and the environment description (``env.json``).
@@ -370,15 +451,20 @@ class Logger:
                 self.log("Warning: the environment has no Gymnasium spec that JSON can hold, so test_policy "
                          "cannot rebuild it; pass one to run_policy yourself.", color="yellow")
             else:
-                _atomic_json(osp.join(self.output_dir, "env.json"), desc)
+                path = osp.join(self.output_dir, "env.json")
+                with self._writing(path):
+                    _atomic_json(path, desc)
         save_dir = osp.join(self.output_dir, "pyt_save")
-        os.makedirs(save_dir, exist_ok=True)
+        with self._writing(save_dir):
+            os.makedirs(save_dir, exist_ok=True)
         if state_dict:
-            _atomic_write(osp.join(save_dir, "vars%s.pt" % suffix),
-                          lambda tmp: torch.save(_to_torch(state_dict), tmp))
+            path = osp.join(save_dir, "vars%s.pt" % suffix)
+            with self._writing(path):
+                _atomic_torch(path, _to_torch(state_dict))
         if self._saver is not None:
-            _atomic_write(osp.join(save_dir, "model%s.pt" % suffix),
-                          lambda tmp: torch.save(self._saver.state_dict(), tmp))
+            path = osp.join(save_dir, "model%s.pt" % suffix)
+            with self._writing(path):
+                _atomic_torch(path, self._saver.state_dict())
 
     # --- resume points -----------------------------------------------------------------------------------
 
@@ -404,10 +490,12 @@ class Logger:
             all_rng = [rng]
         if parallel.proc_id() != 0:
             return
-        save_dir = osp.join(self.output_dir, "pyt_save")
-        os.makedirs(save_dir, exist_ok=True)
+        path = osp.join(self.output_dir, "pyt_save", "checkpoint.pt")
         payload = dict(_to_torch(dict(state)), rng_per_process=all_rng)
-        _atomic_write(osp.join(save_dir, "checkpoint.pt"), lambda tmp: torch.save(payload, tmp))
+        with self._writing(path):
+            os.makedirs(osp.dirname(path), exist_ok=True)
+            _atomic_torch(path, payload)
+        self._checkpoint_epoch = int(state["epoch"])
 
     def load_checkpoint(self, env=None):
         """Return the state saved by :meth:`save_checkpoint` (RNG states already restored), or None.
@@ -434,8 +522,10 @@ class Logger:
                      "restart from the saved ones of process 0." % (len(all_rng), parallel.num_procs()),
                      color="yellow")
             _set_rng_state(all_rng[0], env)
+        self._checkpoint_epoch = int(state["epoch"])
         if parallel.proc_id() == 0 and self.output_file is not None:
-            self._rewind_progress(int(state["epoch"]))
+            with self._writing(self.output_file.name):
+                self._rewind_progress(int(state["epoch"]))
         self.log("Resuming from the end of epoch %d" % state["epoch"], color="cyan")
         return state
 
@@ -466,7 +556,8 @@ class Logger:
             kept.append(line)
         if kept != lines:
             _write_lines(path, kept)
-        self.output_file = open(path, "a")
+        self._rows = len(kept) - 1
+        self.output_file = open(path, "ab", buffering=0)
 
 
 class EpochLogger(Logger):

@@ -16,6 +16,7 @@ Two ways to start the processes:
 With one process, every function here is a cheap no-op or the identity, so algorithms call them
 unconditionally.
 """
+import contextlib
 import os
 import socket
 import subprocess
@@ -25,6 +26,8 @@ import time
 import numpy as np
 import torch
 import torch.distributed as dist
+
+from spinup_lite.utils import interrupts
 
 
 def _in_group():
@@ -51,7 +54,7 @@ def _free_port():
         return s.getsockname()[1]
 
 
-def fork(n):
+def fork(n, hold_sigint=False):
     """Re-launch the current command as ``n`` processes linked by torch.distributed, then exit.
 
     Does nothing when ``n <= 1`` or when this process already belongs to a group (it was started by
@@ -61,6 +64,9 @@ def fork(n):
 
     Args:
         n (int): number of processes.
+        hold_sigint (bool): start the copies with SIGINT blocked, so that a Ctrl-C during their start-up
+            waits for them to set up their own handler; only for a command that does so first thing
+            (``run_entrypoint`` does, see :mod:`spinup_lite.utils.interrupts`), or Ctrl-C would never reach it.
     """
     if n <= 1 or "WORLD_SIZE" in os.environ:
         return
@@ -71,7 +77,8 @@ def fork(n):
     children = []
     for rank in range(n):
         child_env = dict(env, RANK=str(rank), LOCAL_RANK=str(rank))
-        children.append(subprocess.Popen([sys.executable] + sys.argv, env=child_env))
+        with interrupts.sigint_blocked() if hold_sigint else contextlib.nullcontext():
+            children.append(subprocess.Popen([sys.executable] + sys.argv, env=child_env))
     status = 0
     try:
         running = list(children)

@@ -32,6 +32,7 @@ import warnings
 
 import numpy as np
 
+from spinup_lite.utils import write_errors
 from spinup_lite.utils.errors import UserError
 
 DEFAULT_XAXIS = "TotalEnvInteracts"
@@ -307,10 +308,16 @@ def make_plots(all_logdirs, legend=None, xaxis=None, values=None, count=False, s
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0, frameon=False)
         if save is not None:
             path = save_path_for(save, value, len(values))
-            fig.savefig(path, dpi=150, bbox_inches="tight")
+            _save_figure(fig, path)
             print("Saved %s" % path)
         figures.append(fig)
     return figures
+
+
+def _save_figure(fig, path):
+    """``fig.savefig(path)``; a write that fails is one line, and leaves no half-written file behind."""
+    with write_errors.writing_in_place(path, "no figure was saved there", "{when}, run the plot command again"):
+        fig.savefig(path, dpi=150, bbox_inches="tight")
 
 
 # ----------------------------------------------------------------------------------------------------------

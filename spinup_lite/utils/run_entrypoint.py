@@ -7,7 +7,8 @@ written in URL-safe base64. With ``--num_cpu N > 1`` this command first re-launc
 linked by torch.distributed (:func:`spinup_lite.utils.parallel.fork`); every one of them then runs the thunk.
 
 Exit codes: 0 when the thunk returns, 2 after a :class:`~spinup_lite.utils.errors.UserError` (printed as one
-line), 1 with the full traceback for any other exception - that is a bug worth seeing in full.
+line), 130 at once and silently on Ctrl-C (:mod:`spinup_lite.utils.interrupts`), 1 with the full traceback for
+any other exception - that is a bug worth seeing in full.
 
 This process never outlives the one that started it (:func:`die_with_parent`): when the launcher is killed,
 even with ``kill -9``, the training stops too, instead of running on unseen and holding the CPUs. The
@@ -83,6 +84,9 @@ def decode_thunk(encoded):
 
 def main(argv=None):
     """Run the encoded thunk; returns the exit code (see the module docstring)."""
+    from spinup_lite.utils import interrupts
+
+    interrupts.exit_quietly_on_sigint()   # first of all: Ctrl-C at any moment from here on ends this quietly
     parser = argparse.ArgumentParser(prog="python -m spinup_lite.utils.run_entrypoint",
                                      description="Run one experiment serialized by call_experiment.")
     parser.add_argument("--num_cpu", type=int, default=1, help="number of processes (torch.distributed)")
@@ -95,7 +99,7 @@ def main(argv=None):
     if args.num_cpu > 1:
         from spinup_lite.utils import parallel
 
-        parallel.fork(args.num_cpu)  # the launching process waits here for its copies, then exits
+        parallel.fork(args.num_cpu, hold_sigint=True)  # the launching process waits here for its copies, then exits
 
     try:
         thunk = decode_thunk(args.encoded_thunk)

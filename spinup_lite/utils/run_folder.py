@@ -135,8 +135,11 @@ def write_launch_file(output_dir, exp_name, thunk, seed, num_cpu, kwargs):
     """Write ``output_dir/launch.json`` describing this call (see :func:`launch_record`), return the dict."""
     launch = launch_record(exp_name, thunk, seed, num_cpu, kwargs)
     os.makedirs(output_dir, exist_ok=True)
-    with open(osp.join(output_dir, LAUNCH_FILE), "w") as f:
+    path = osp.join(output_dir, LAUNCH_FILE)
+    # Written whole or not at all (tmp file + rename): an incremental grid in another process may read it now.
+    with open(path + ".tmp", "w") as f:
         json.dump(launch, f, indent=2, sort_keys=False)
+    os.replace(path + ".tmp", path)
     return launch
 
 

@@ -20,6 +20,7 @@ import os.path as osp
 import sys
 import weakref
 
+from spinup_lite.utils import write_errors
 from spinup_lite.utils.errors import UserError
 
 try:
@@ -127,8 +128,12 @@ class RunLock:
         if left_by is not None and left_by != os.getpid():
             print("Note: %s was left by process %d, which is no longer running; taking it over"
                   % (self.path, left_by), file=sys.stderr, flush=True)
-        os.ftruncate(fd, 0)
-        os.write(fd, ("%d\n%s\n" % (os.getpid(), _command_line()[:200])).encode())
+        try:
+            os.ftruncate(fd, 0)
+            os.write(fd, ("%d\n%s\n" % (os.getpid(), _command_line()[:200])).encode())
+        except OSError as err:   # a full disk: say so in one line
+            os.close(fd)
+            raise write_errors.cannot_write(self.path, err, "nothing was started", "run it again {when}")
         return fd
 
     def holds(self):

@@ -37,6 +37,7 @@ import time
 import numpy as np
 import torch
 
+from spinup_lite.utils import write_errors
 from spinup_lite.utils.errors import UserError
 from spinup_lite.utils.logx import EpochLogger, colorize, load_actor_critic, make_env_from_json
 from spinup_lite.utils.plot import has_display
@@ -188,7 +189,8 @@ class VideoRecorder:
         self._ffmpeg = None
         self._warned_full = False
         folder = osp.dirname(osp.abspath(path))
-        os.makedirs(folder, exist_ok=True)
+        with write_errors.writing(folder, "no video was recorded", "{when}, run test_policy again"):
+            os.makedirs(folder, exist_ok=True)
 
     def add(self, frame):
         """Append one frame; ``frame`` is what ``env.render()`` returns in 'rgb_array' mode."""
@@ -233,7 +235,9 @@ class VideoRecorder:
         if self.is_gif and self._gif_frames:
             duration_ms = int(round(1000.0 / self.fps))
             first, rest = self._gif_frames[0], self._gif_frames[1:]
-            first.save(self.path, save_all=True, append_images=rest, duration=duration_ms, loop=0)
+            with write_errors.writing_in_place(self.path, "the episodes ran, but their video was not kept",
+                                               "{when}, run test_policy again"):
+                first.save(self.path, save_all=True, append_images=rest, duration=duration_ms, loop=0)
             self._gif_frames = []
         elif self._ffmpeg is not None:
             self._ffmpeg.close()

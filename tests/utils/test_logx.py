@@ -225,8 +225,7 @@ def test_resume_drops_a_row_cut_short_and_keeps_exactly_the_checkpointed_epochs(
     logger = EpochLogger(output_dir=str(tmp_path))
     log_epochs(logger, 12)
     logger.save_checkpoint(dict(epoch=11))
-    logger.output_file.write(fragment)
-    logger.output_file.flush()
+    logger.output_file.write(fragment.encode())   # the file is binary and unbuffered
 
     resumed = EpochLogger(output_dir=str(tmp_path), resume=True)
     assert resumed.load_checkpoint()["epoch"] == 11
