@@ -167,7 +167,7 @@ def algorithm_parameters(name):
     The flags are checked against these before torch is imported, so that a mistake is answered at once.
     The defaults that are code (``actor_critic=core.MLPActorCritic``) are stand-ins
     (:class:`~spinup_lite.utils.static_signature.CodeDefault`); names, order and literal defaults are the
-    function's own (tests/test_run.py compares them with ``inspect.signature``).
+    function's own (tests/utils/test_static_signature.py compares them with ``inspect.signature``).
     """
     check_algorithm_name(name)
     loaded = vars(spinup_lite).get(name)

@@ -147,7 +147,7 @@ def test_build_grid_turns_flags_into_a_grid(fakes):
     assert grid.vals[2] == [[32, 32], [64, 32]]
     assert grid.vals[3] == [torch.nn.Tanh]
     assert grid.shorthands[2] == "h" and grid.shorthands[3] == "ac-act"
-    assert run_kwargs == dict(num_cpu="auto", data_dir="some/dir", datestamp=True)
+    assert run_kwargs == dict(num_cpu="auto", data_dir="some/dir", datestamp=True, incremental=False)
     names = sorted({grid.variant_name(v) for v in grid.variants()})
     assert names == ["cmd_ppo_cli0-1_h32-32", "cmd_ppo_cli0-1_h64-32", "cmd_ppo_cli0-2_h32-32",
                      "cmd_ppo_cli0-2_h64-32"]
@@ -323,7 +323,11 @@ def test_resume_errors(fakes, tmp_path, capsys):
 
     assert "no launch.json" in error_of(["--resume", str(tmp_path)])
     assert "no such folder" in error_of(["--resume", str(tmp_path / "nowhere")])
-    assert "checkpoint.pt" in error_of(["--resume", run_dir])
+    # No checkpoint (stopped before its first epoch ended): --resume starts it again, with resume off.
+    assert run.main(["--resume", run_dir]) == 0
+    assert "starts again from the beginning" in capsys.readouterr().out
+    with open(osp.join(run_dir, "call.json")) as f:
+        assert json.load(f)["logger_kwargs"]["resume"] is False
     write_stand_in_checkpoint(run_dir)
     assert "only --epochs" in error_of(["--resume", run_dir, "--gamma", "0.5"])
     assert "whole number" in error_of(["--resume", run_dir, "--epochs", "many"])

@@ -171,7 +171,12 @@ def _run_in_pool(runs, todo, options, num_workers, progress):
                 index, outcome, message, seconds, returncode = futures[future], "failed", repr(err), None, 1
             progress.report(index, outcome, message, seconds, returncode)
     except BaseException:
+        # Ctrl-C, or this process failing: the runs in progress stop too (their training processes die with
+        # their worker, and what they saved is kept). Otherwise the interpreter's exit would wait for them.
+        workers = list((pool._processes or {}).values())   # private, but the pool's only handle on them
         pool.shutdown(wait=False, cancel_futures=True)
+        for worker in workers:
+            worker.kill()
         raise
     pool.shutdown()
 

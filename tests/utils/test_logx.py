@@ -195,9 +195,8 @@ def test_checkpoint_write_is_atomic(tmp_path, monkeypatch):
     logger = EpochLogger(output_dir=str(tmp_path))
     logger.save_checkpoint(dict(epoch=0))
 
-    def crash(obj, path):
-        with open(path, "wb") as f:
-            f.write(b"half a file")
+    def crash(obj, file):   # torch.save writes into the open tmp file
+        file.write(b"half a file")
         raise KeyboardInterrupt
 
     monkeypatch.setattr(torch, "save", crash)
@@ -206,6 +205,7 @@ def test_checkpoint_write_is_atomic(tmp_path, monkeypatch):
     monkeypatch.undo()
     state = torch.load(os.path.join(tmp_path, "pyt_save", "checkpoint.pt"), weights_only=True)
     assert state["epoch"] == 0
+    assert not os.path.exists(os.path.join(tmp_path, "pyt_save", "checkpoint.pt.tmp"))   # not left behind
 
 
 # ----------------------------------------------------------------------------------------------------------
