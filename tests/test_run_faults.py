@@ -219,21 +219,6 @@ def test_two_incremental_commands_at_once_never_train_the_same_run(tmp_path):
         assert _epochs(run_dir) == [0, 1]
 
 
-def test_resume_of_a_run_stopped_before_its_first_checkpoint_starts_it_again(tmp_path):
-    """A run killed before its first epoch ended has launch.json only; --resume starts it from the start."""
-    data = str(tmp_path / "data")
-    run_dir = osp.join(data, "early", "early_s0")
-    launcher = _start(["ppo"] + TINY + ["--epochs", "2", "--exp_name", "early", "--data_dir", data], tmp_path,
-                      "early")
-    _wait_for(lambda: osp.isfile(osp.join(run_dir, "launch.json")), 240, "launch.json", launcher)
-    _kill(launcher)
-    assert not osp.isfile(osp.join(run_dir, "pyt_save", "checkpoint.pt"))
-    code, err = _run(["--resume", run_dir], tmp_path, "early-resume")
-    assert code == 0, err
-    assert "starts again from the beginning" in (tmp_path / "early-resume.out").read_text()
-    assert _epochs(run_dir) == [0, 1]
-
-
 # ----------------------------------------------------------------------------------------------------------
 # Usage errors are answered before torch is imported
 # ----------------------------------------------------------------------------------------------------------

@@ -232,3 +232,22 @@ def test_plot_and_test_policy_on_a_full_disk_give_one_line_and_leave_no_partial_
         assert "Traceback" not in err and len(ours) == 1, err
         assert ours[0].startswith("spinup_lite: error: cannot write %s: the disk is full; " % path), err
         assert not osp.exists(path)
+
+
+def test_a_full_disk_before_the_run_starts_is_one_line_and_starts_nothing(small_disk, tmp_path, capfd,
+                                                                          monkeypatch):
+    """The launcher's own writes (the run lock, launch.json) on a full disk: one line, no training started."""
+    data = small_disk or str(tmp_path / "data")
+    os.makedirs(data, exist_ok=True)
+    if small_disk is not None:
+        _fill(small_disk)
+    else:
+        from spinup_lite.utils import run_lock
+        monkeypatch.setattr(run_lock, "_command_line", _no_space)   # inside the write of the lock file
+    capfd.readouterr()
+    assert run.main(["ppo", "--env", "CartPole-v1", "--exp_name", "full", "--data_dir", data]) == 2
+    err = capfd.readouterr().err
+    assert "Traceback" not in err and len(err.splitlines()) == 1, err
+    assert err.startswith("spinup_lite: error: cannot write %s/full/full_s0/" % data), err
+    assert ": the disk is full; nothing was started; run it again once there is space again" in err, err
+    assert not osp.exists(osp.join(data, "full", "full_s0", "progress.txt"))
