@@ -1,9 +1,12 @@
 """The command line on a bad day, for real: Ctrl-C at several moments, SIGKILL at several points of a grid
 continued with ``--incremental``, two such commands at once, and how fast a usage error is answered.
 
-Every test starts ``python -m spinup_lite.run`` as a user would, in its own process group, and makes the fault
-with a real signal; it then checks the exit status, that stderr is one line (no traceback from any process),
-and that no row or checkpoint was lost or written twice. Runs are tiny (CartPole, a few 300-step epochs).
+Every fault is made to ``python -m spinup_lite.run`` started as a user would, in its own process group, with a
+real signal; the test then checks the exit status, that stderr is one line (no traceback from any process),
+and that no row or checkpoint was lost or written twice. Runs are tiny (CartPole, two or three 300-step
+epochs). The launches no fault is made to (a reference run, the --resume or --incremental that finishes the
+job) call ``spinup_lite.run.main`` in this process instead: their training still runs in a subprocess, but
+their launcher does not pay another interpreter start and torch import (over 10 s each on a loaded machine).
 """
 import os
 import os.path as osp
@@ -15,6 +18,7 @@ import time
 import pytest
 import torch
 
+from spinup_lite import run
 from spinup_lite.utils.run_utils import run_state
 
 REPO_ROOT = osp.dirname(osp.dirname(osp.abspath(__file__)))
@@ -43,8 +47,12 @@ def _finish(process, tmp_path, name, timeout=240):
     return code, (tmp_path / (name + ".err")).read_text()
 
 
-def _run(args, tmp_path, name):
-    return _finish(_start(args, tmp_path, name), tmp_path, name)
+def _main_here(args, monkeypatch):
+    """``spinup_lite.run.main(ARGS)`` in this process: for the launches that no fault is made to (the
+    reference run, the --resume or --incremental that finishes the job), whose launcher need not pay a fresh
+    interpreter and torch import. The training itself still runs in its own subprocess, as from the shell."""
+    monkeypatch.setenv("SPINUP_LITE_WAIT", "0")
+    return run.main(args)
 
 
 def _wait_for(condition, timeout, what, process=None):
@@ -91,16 +99,16 @@ def _assert_one_interrupted_line(code, err):
 # Ctrl-C
 # ----------------------------------------------------------------------------------------------------------
 
-def test_ctrl_c_at_any_moment_ends_with_130_one_line_and_an_exact_resume(tmp_path):
+def test_ctrl_c_at_any_moment_ends_with_130_one_line_and_an_exact_resume(tmp_path, monkeypatch):
     """SIGINT to the launcher's process group during start-up and in the middle of training: exit 130, one
     line naming the run folder and the --resume command, no traceback; the resumed run then gives the same
-    rows as a run that was never interrupted."""
+    rows as a run that was never interrupted. Two epochs are enough: the cut comes in epoch 1, after the
+    checkpoint of epoch 0, so the resume has a whole epoch to get exactly right."""
     data = str(tmp_path / "data")
-    epochs = ["--epochs", "3"]
-    code, err = _run(["ppo"] + TINY + epochs + ["--exp_name", "straight", "--data_dir", data], tmp_path, "straight")
-    assert code == 0, err
+    epochs = ["--epochs", "2"]
+    assert _main_here(["ppo"] + TINY + epochs + ["--exp_name", "straight", "--data_dir", data], monkeypatch) == 0
     expected = _rows(osp.join(data, "straight", "straight_s0"))
-    assert len(expected) == 3
+    assert len(expected) == 2
 
     run_dir = osp.join(data, "cut", "cut_s0")
     moments = {
@@ -124,12 +132,11 @@ def test_ctrl_c_at_any_moment_ends_with_130_one_line_and_an_exact_resume(tmp_pat
             assert "whole epoch(s) in progress.txt and the last checkpoint are kept" in line, line
             torch.load(osp.join(run_dir, "pyt_save", "checkpoint.pt"), weights_only=True)  # intact
 
-    code, err = _run(["--resume", run_dir], tmp_path, "resume")
-    assert code == 0, err
+    assert _main_here(["--resume", run_dir], monkeypatch) == 0
     assert _rows(run_dir) == expected
 
 
-def test_ctrl_c_while_a_checkpoint_is_written_keeps_the_last_one(tmp_path):
+def test_ctrl_c_while_a_checkpoint_is_written_keeps_the_last_one(tmp_path, monkeypatch):
     """Wide networks make checkpoint.pt large enough (~100 MB) to catch its write (the .tmp file exists):
     SIGINT then gives exit 130 and one line, the previous checkpoint still loads, and --resume completes the
     run with every epoch logged once."""
@@ -147,8 +154,7 @@ def test_ctrl_c_while_a_checkpoint_is_written_keeps_the_last_one(tmp_path):
     saved = torch.load(osp.join(run_dir, "pyt_save", "checkpoint.pt"), weights_only=True)
     assert 0 <= saved["epoch"] < 4
 
-    code, err = _run(["--resume", run_dir], tmp_path, "wide-resume")
-    assert code == 0, err
+    assert _main_here(["--resume", run_dir], monkeypatch) == 0
     assert _epochs(run_dir) == [0, 1, 2, 3]
 
 
@@ -161,13 +167,14 @@ def _kill(launcher):
     launcher.wait(timeout=30)
 
 
-def test_a_grid_killed_anywhere_completes_every_run_exactly_once_with_incremental(tmp_path):
+def test_a_grid_killed_anywhere_completes_every_run_exactly_once_with_incremental(tmp_path, monkeypatch, capsys):
     """A grid of three seeds, stopped by Ctrl-C in its first run, then by SIGKILL before a run's first
     checkpoint, in the middle of the grid and right after a run ended; each time the same command with
     --incremental continues it. In the end every run has each epoch exactly once, and one more
-    --incremental starts nothing."""
+    --incremental starts nothing. Two epochs per run are enough to have a run killed between its first and
+    its last epoch."""
     data = str(tmp_path / "data")
-    grid = ["ppo"] + TINY + ["--epochs", "3", "--seed", "0", "10", "20", "--exp_name", "g", "--data_dir", data]
+    grid = ["ppo"] + TINY + ["--epochs", "2", "--seed", "0", "10", "20", "--exp_name", "g", "--data_dir", data]
     runs = [osp.join(data, "g", "g_s%d" % seed) for seed in (0, 10, 20)]
 
     # Ctrl-C during the first run: the line gives the command that continues the whole grid.
@@ -181,21 +188,20 @@ def test_a_grid_killed_anywhere_completes_every_run_exactly_once_with_incrementa
     points = {
         "before the first checkpoint of the second run": lambda: osp.isfile(osp.join(runs[1], "launch.json")),
         "in the middle of the grid (second run, after its first epoch)": lambda: _whole_epochs(runs[1]) >= 1,
-        "right after the second run ended": lambda: run_state(runs[1], 3)[0] == "done",
+        "right after the second run ended": lambda: run_state(runs[1], 2)[0] == "done",
     }
     for point, ready in points.items():
         launcher = _start(grid + ["--incremental"], tmp_path, "kill")
         _wait_for(ready, 240, point, launcher)
         _kill(launcher)
 
-    code, err = _run(grid + ["--incremental"], tmp_path, "last")
-    assert code == 0, err
+    assert _main_here(grid + ["--incremental"], monkeypatch) == 0
     for run_dir in runs:
-        assert _epochs(run_dir) == [0, 1, 2], run_dir
-        assert run_state(run_dir, 3)[0] == "done"
-    code, err = _run(grid + ["--incremental"], tmp_path, "again")
-    assert code == 0, err
-    assert "Nothing to start: every run is done" in (tmp_path / "again.out").read_text()
+        assert _epochs(run_dir) == [0, 1], run_dir
+        assert run_state(run_dir, 2)[0] == "done"
+    capsys.readouterr()
+    assert _main_here(grid + ["--incremental"], monkeypatch) == 0
+    assert "Nothing to start: every run is done" in capsys.readouterr().out
 
 
 def test_two_incremental_commands_at_once_never_train_the_same_run(tmp_path):

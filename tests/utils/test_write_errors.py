@@ -128,11 +128,12 @@ def test_a_disk_that_fills_up_mid_run_gives_one_line_and_resume_continues_exactl
     assert "the checkpoint of epoch %d;" % kept_epoch in line
     assert not osp.exists(osp.join(run_dir, "pyt_save", "checkpoint.pt.tmp"))   # removed, not left taking space
 
+    # The resume is not a fault: its launcher runs in this process (no second interpreter start and torch
+    # import); one epoch past the kept checkpoint shows that the rows continue without a gap or a repeat.
     os.remove(osp.join(small_disk, "filler"))
-    launcher = _start(["--resume", run_dir, "--epochs", str(kept_epoch + 3)], tmp_path)
-    code, err = _finish(launcher, tmp_path)
-    assert code == 0, err
-    assert _epochs(run_dir) == list(range(kept_epoch + 3))   # each epoch once: none lost, none twice
+    monkeypatch.setenv("SPINUP_LITE_WAIT", "0")
+    assert run.main(["--resume", run_dir, "--epochs", str(kept_epoch + 2)]) == 0
+    assert _epochs(run_dir) == list(range(kept_epoch + 2))   # each epoch once: none lost, none twice
 
 
 def _full_disk_injected(tmp_path, monkeypatch):
