@@ -3,8 +3,7 @@ continued with ``--incremental``, two such commands at once, and how fast a usag
 
 Every fault is made to ``python -m spinup_lite.run`` started as a user would, in its own process group, with a
 real signal; the test then checks the exit status, that stderr is one line (no traceback from any process),
-and that no row or checkpoint was lost or written twice. Runs are tiny (CartPole, two or three 300-step
-epochs). The launches no fault is made to (a reference run, the --resume or --incremental that finishes the
+and that no row or checkpoint was lost or written twice. Runs are tiny (CartPole, a few 300-step epochs). The launches no fault is made to (a reference run, the --resume or --incremental that finishes the
 job) call ``spinup_lite.run.main`` in this process instead: their training still runs in a subprocess, but
 their launcher does not pay another interpreter start and torch import (over 10 s each on a loaded machine).
 """
@@ -102,13 +101,14 @@ def _assert_one_interrupted_line(code, err):
 def test_ctrl_c_at_any_moment_ends_with_130_one_line_and_an_exact_resume(tmp_path, monkeypatch):
     """SIGINT to the launcher's process group during start-up and in the middle of training: exit 130, one
     line naming the run folder and the --resume command, no traceback; the resumed run then gives the same
-    rows as a run that was never interrupted. Two epochs are enough: the cut comes in epoch 1, after the
-    checkpoint of epoch 0, so the resume has a whole epoch to get exactly right."""
+    rows as a run that was never interrupted. Three epochs: the cut comes in epoch 1, after the checkpoint of
+    epoch 0, and a whole epoch after it is margin for a loaded machine (with two, a late SIGINT once met a run
+    that had already ended)."""
     data = str(tmp_path / "data")
-    epochs = ["--epochs", "2"]
+    epochs = ["--epochs", "3"]
     assert _main_here(["ppo"] + TINY + epochs + ["--exp_name", "straight", "--data_dir", data], monkeypatch) == 0
     expected = _rows(osp.join(data, "straight", "straight_s0"))
-    assert len(expected) == 2
+    assert len(expected) == 3
 
     run_dir = osp.join(data, "cut", "cut_s0")
     moments = {
@@ -171,10 +171,9 @@ def test_a_grid_killed_anywhere_completes_every_run_exactly_once_with_incrementa
     """A grid of three seeds, stopped by Ctrl-C in its first run, then by SIGKILL before a run's first
     checkpoint, in the middle of the grid and right after a run ended; each time the same command with
     --incremental continues it. In the end every run has each epoch exactly once, and one more
-    --incremental starts nothing. Two epochs per run are enough to have a run killed between its first and
-    its last epoch."""
+    --incremental starts nothing."""
     data = str(tmp_path / "data")
-    grid = ["ppo"] + TINY + ["--epochs", "2", "--seed", "0", "10", "20", "--exp_name", "g", "--data_dir", data]
+    grid = ["ppo"] + TINY + ["--epochs", "3", "--seed", "0", "10", "20", "--exp_name", "g", "--data_dir", data]
     runs = [osp.join(data, "g", "g_s%d" % seed) for seed in (0, 10, 20)]
 
     # Ctrl-C during the first run: the line gives the command that continues the whole grid.
@@ -188,7 +187,7 @@ def test_a_grid_killed_anywhere_completes_every_run_exactly_once_with_incrementa
     points = {
         "before the first checkpoint of the second run": lambda: osp.isfile(osp.join(runs[1], "launch.json")),
         "in the middle of the grid (second run, after its first epoch)": lambda: _whole_epochs(runs[1]) >= 1,
-        "right after the second run ended": lambda: run_state(runs[1], 2)[0] == "done",
+        "right after the second run ended": lambda: run_state(runs[1], 3)[0] == "done",
     }
     for point, ready in points.items():
         launcher = _start(grid + ["--incremental"], tmp_path, "kill")
@@ -197,8 +196,8 @@ def test_a_grid_killed_anywhere_completes_every_run_exactly_once_with_incrementa
 
     assert _main_here(grid + ["--incremental"], monkeypatch) == 0
     for run_dir in runs:
-        assert _epochs(run_dir) == [0, 1], run_dir
-        assert run_state(run_dir, 2)[0] == "done"
+        assert _epochs(run_dir) == [0, 1, 2], run_dir
+        assert run_state(run_dir, 3)[0] == "done"
     capsys.readouterr()
     assert _main_here(grid + ["--incremental"], monkeypatch) == 0
     assert "Nothing to start: every run is done" in capsys.readouterr().out
