@@ -108,6 +108,10 @@ def _load_buffer(buffer, path):
         buffer.pos, buffer.full = int(saved["pos"]), bool(saved["full"])
 
 
+# What SB3's PPO records about each update (its logger's names), kept in the progress file's PPO rows.
+SB3_PPO_DIAGNOSTICS = ("train/approx_kl", "train/clip_fraction", "train/value_loss", "train/policy_gradient_loss",
+                       "train/entropy_loss", "train/explained_variance", "train/std", "train/n_updates")
+
 # What SB3's ReplayBuffer (without optimize_memory_usage) holds per step.
 _BUFFER_ARRAYS = ("observations", "next_observations", "actions", "rewards", "dones", "timeouts")
 
@@ -125,6 +129,9 @@ def _save_checkpoint(model, logger, epoch, elapsed):
         files["buffer_file"] = "sb3_buffer_%d.npz" % model.num_timesteps
         _atomic_write(os.path.join(folder, files["buffer_file"]),
                       lambda path: _save_buffer(model.replay_buffer, path))
+    if model.get_vec_normalize_env() is not None:   # the Zoo's PPO: the running observation/return statistics
+        files["normalize_file"] = "sb3_vecnormalize_%d.pkl" % model.num_timesteps
+        _atomic_write(os.path.join(folder, files["normalize_file"]), model.get_vec_normalize_env().save)
     logger.save_checkpoint(dict(epoch=epoch, elapsed=elapsed, **files))
     for name in os.listdir(folder):
         if name.startswith("sb3_") and name not in files.values():   # older resume points, crashed writes
@@ -141,6 +148,10 @@ def _model(model_class, logger, seed, env, **make):
         return model_class(env=env, seed=seed, device="cpu", verbose=0, **make), None
     kept = _rng_state()
     folder = os.path.join(logger.output_dir, "pyt_save")
+    if "normalize_file" in state:
+        from stable_baselines3.common.vec_env import VecNormalize
+
+        env = VecNormalize.load(os.path.join(folder, state["normalize_file"]), env.venv)
     model = model_class.load(os.path.join(folder, state["model_file"]), env=env, device="cpu")
     if "buffer_file" in state:
         _load_buffer(model.replay_buffer, os.path.join(folder, state["buffer_file"]))
@@ -199,9 +210,11 @@ def _rows_callback(logger, on_policy, steps_per_epoch, epochs, state=None, test_
                     ep_ret, ep_len, over = ep_ret + float(rew), ep_len + 1, terminated or truncated
                 logger.store(TestEpRet=ep_ret, TestEpLen=ep_len)
 
-        # On-policy: the row of a rollout is written once its update is done, at the next rollout's start.
+        # On-policy: the row of an epoch is written once the update of its last rollout is done, at the next
+        # rollout's start. The matched PPO's rollout is one epoch; the Zoo's (512 steps) is shorter, so its row
+        # comes after the first rollout that reaches the epoch's end (epoch k at 512 * ceil(4000 k / 512) steps).
         def _on_rollout_end(self):
-            self.rollout_done = on_policy
+            self.rollout_done = on_policy and self.num_timesteps >= (self.epoch + 1) * steps_per_epoch
 
         def _on_rollout_start(self):
             self._dump_on_policy_row()
@@ -218,6 +231,11 @@ def _rows_callback(logger, on_policy, steps_per_epoch, epochs, state=None, test_
             logger.log_tabular("EpRet", with_min_and_max=True)
             logger.log_tabular("EpLen", average_only=True)
             logger.log_tabular("TotalEnvInteracts", self.num_timesteps)
+            # SB3's own diagnostics of the update just made, under its own names (``train/n_updates`` counts
+            # the gradient epochs of the whole run, the one an early stop cut included).
+            recorded = self.model.logger.name_to_value
+            for key in SB3_PPO_DIAGNOSTICS:
+                logger.log_tabular(key, recorded.get(key, float("nan")))
             logger.log_tabular("Time", self._elapsed())
             logger.dump_tabular()
             self.pending_checkpoint = self.epoch
@@ -310,10 +328,126 @@ def sb3_td3(env_fn, ac_kwargs=dict(), seed=0, steps_per_epoch=5000, epochs=100, 
                 policy_delay=policy_delay, target_policy_noise=target_noise, target_noise_clip=noise_clip)
 
 
+# ----------------------------------------------------------------------------------------------------------
+# SB3 as its users run it: the RL Zoo's tuned settings
+# ----------------------------------------------------------------------------------------------------------
+# The RL Zoo's (DLR-RM/rl-baselines3-zoo) settings for the two tasks, written out from its hyperparams files;
+# the v4 entries (v3 where the file has no v4 one) are applied to v5, and only the run's length is ours (the
+# course budget instead of the Zoo's n_timesteps of 1M). Whatever an entry does not set is SB3's default.
+#
+# hyperparams/ppo.yml at commit 208b6fdf3a9aa24de44b2e068c6e5f6a07d97fcc, entries Hopper-v4 and
+# HalfCheetah-v4 (both "normalize: true", "n_envs: 1"; policy_kwargs: log_std_init=-2, ortho_init=False,
+# activation_fn=nn.ReLU, net_arch=dict(pi=[256, 256], vf=[256, 256])):
+ZOO_PPO_FIELDS = ("n_steps", "batch_size", "gamma", "learning_rate", "ent_coef", "clip_range", "n_epochs",
+                  "gae_lambda", "max_grad_norm", "vf_coef")
+ZOO_PPO = {   # in the order of ZOO_PPO_FIELDS
+    "Hopper-v5": (512, 32, 0.999, 9.80828e-05, 0.00229519, 0.2, 5, 0.99, 0.7, 0.835671),
+    "HalfCheetah-v5": (512, 64, 0.98, 2.0633e-05, 0.000401762, 0.1, 20, 0.92, 0.8, 0.58096),
+}
+# hyperparams/sac.yml at commit c94924e5b31bce36920f29d3eb18b975231bdec4: HalfCheetah-v3 and Hopper-v3 are
+# "&mujoco-defaults": n_timesteps 1e6, policy MlpPolicy, learning_starts 10000, nothing else. So SB3's
+# defaults: learning_rate 3e-4, buffer 1M, batch 256, tau 0.005, gamma 0.99, one gradient step per step,
+# ent_coef "auto" (learned, target entropy -act_dim), net_arch [256, 256]; random actions until
+# learning_starts, as SB3 does it.
+ZOO_SAC = dict(learning_starts=10000)
+# hyperparams/td3.yml at commit d29756c456caadbbebc15c35893674abb2453e0d, HalfCheetah-v4 "&mujoco-defaults"
+# (Hopper-v4 is "<<: *mujoco-defaults"): learning_starts 10000, noise_type normal, noise_std 0.1, train_freq 1,
+# gradient_steps 1, learning_rate 1e-3, batch_size 256, net_arch [400, 300]. (That commit's file is quoted here
+# from a public copy of those lines that names the commit; the versions of td3.yml this project could read
+# directly are older and have no MuJoCo entries.) SB3's defaults for the rest: buffer 1M, tau 0.005, gamma
+# 0.99, policy_delay 2, target_policy_noise 0.2, target_noise_clip 0.5.
+ZOO_TD3 = dict(learning_starts=10000, noise_std=0.1, train_freq=1, gradient_steps=1, learning_rate=1e-3,
+               batch_size=256, net_arch=[400, 300])
+# Not mapped: the Zoo's n_timesteps (1M; the course budget is 500k on-policy, 100k off-policy) and its
+# evaluation (the metric here is this benchmark's: training episodes for PPO, 10 deterministic test episodes
+# every 10,000 steps off-policy). VecNormalize uses SB3's defaults (observations and rewards, clip 10) with the
+# entry's gamma for its return estimate.
+
+
+def _zoo_entry(table, env_fn):
+    """The row of ``table`` for the task ``env_fn`` makes (a one-line error for a task the table lacks)."""
+    from spinup_lite.utils.errors import UserError
+
+    env_id = env_fn().spec.id
+    if env_id not in table:
+        raise UserError("the RL Zoo settings here cover %s, not %s" % (", ".join(table), env_id))
+    return table[env_id]
+
+
+def sb3_ppo_zoo(env_fn, ac_kwargs=dict(), seed=0, steps_per_epoch=4000, epochs=50, max_ep_len=1000,
+                logger_kwargs=dict()):
+    """SB3's PPO with the RL Zoo's tuned settings for the task (``ZOO_PPO``), VecNormalize included, for
+    ``steps_per_epoch * epochs`` steps; one progress row per ``steps_per_epoch`` steps (after the first
+    512-step rollout that reaches it), with SB3's diagnostics. ``ac_kwargs`` is ignored: the Zoo's network is
+    used (the suite passes the matched network to every on-policy run)."""
+    config = dict(locals(), algo="stable_baselines3.PPO, RL Zoo settings")
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    entry = _zoo_entry(ZOO_PPO, env_fn)
+    (n_steps, batch_size, gamma, learning_rate, ent_coef, clip_range, n_epochs, gae_lambda, max_grad_norm,
+     vf_coef) = entry
+    logger = _epoch_logger(logger_kwargs, dict(config, zoo=dict(zip(ZOO_PPO_FIELDS, entry))))
+    # Monitor inside VecNormalize: the logged returns are the task's own, not the normalised ones.
+    env = VecNormalize(DummyVecEnv([lambda: Monitor(_make_env(env_fn, max_ep_len))]), gamma=gamma)
+    # A rollout never spans two epochs (each epoch gets its row); only the smoke budget's 200-step epochs
+    # shorten it.
+    n_steps = min(n_steps, steps_per_epoch)
+    model, state = _model(PPO, logger, seed, env, policy="MlpPolicy", n_steps=n_steps, batch_size=batch_size,
+                          gamma=gamma, learning_rate=learning_rate, ent_coef=ent_coef, clip_range=clip_range,
+                          n_epochs=n_epochs, gae_lambda=gae_lambda, max_grad_norm=max_grad_norm, vf_coef=vf_coef,
+                          policy_kwargs=dict(log_std_init=-2, ortho_init=False, activation_fn=torch.nn.ReLU,
+                                             net_arch=dict(pi=[256, 256], vf=[256, 256])))
+    _learn(model, steps_per_epoch * epochs, _rows_callback(logger, True, steps_per_epoch, epochs, state))
+
+
+def sb3_sac_zoo(env_fn, ac_kwargs=dict(), seed=0, steps_per_epoch=5000, epochs=100, num_test_episodes=10,
+                max_ep_len=1000, logger_kwargs=dict(), **ignored):
+    """SB3's SAC with the RL Zoo's settings for MuJoCo (``ZOO_SAC``: its defaults but learning_starts);
+    ``ac_kwargs`` and the matched settings the suite passes (``ignored``) are not used."""
+    config = dict(locals(), algo="stable_baselines3.SAC, RL Zoo settings", zoo=ZOO_SAC)
+    logger = _epoch_logger(logger_kwargs, config)
+    _zoo_off_policy("SAC", env_fn, seed, steps_per_epoch, epochs, num_test_episodes, max_ep_len, logger,
+                    **ZOO_SAC)
+
+
+def sb3_td3_zoo(env_fn, ac_kwargs=dict(), seed=0, steps_per_epoch=5000, epochs=100, num_test_episodes=10,
+                max_ep_len=1000, logger_kwargs=dict(), **ignored):
+    """SB3's TD3 with the RL Zoo's settings for MuJoCo (``ZOO_TD3``); ``ac_kwargs`` and the matched settings
+    the suite passes (``ignored``) are not used."""
+    config = dict(locals(), algo="stable_baselines3.TD3, RL Zoo settings", zoo=ZOO_TD3)
+    logger = _epoch_logger(logger_kwargs, config)
+    import numpy as np
+    from stable_baselines3.common.noise import NormalActionNoise
+
+    act_dim = env_fn().action_space.shape[0]
+    settings = {key: value for key, value in ZOO_TD3.items() if key not in ("noise_std", "net_arch")}
+    _zoo_off_policy("TD3", env_fn, seed, steps_per_epoch, epochs, num_test_episodes, max_ep_len, logger,
+                    action_noise=NormalActionNoise(np.zeros(act_dim), ZOO_TD3["noise_std"] * np.ones(act_dim)),
+                    policy_kwargs=dict(net_arch=ZOO_TD3["net_arch"]), **settings)
+
+
+def _zoo_off_policy(algorithm, env_fn, seed, steps_per_epoch, epochs, num_test_episodes, max_ep_len, logger,
+                    **algorithm_kwargs):
+    """Train SB3's ``algorithm`` with ``algorithm_kwargs`` and SB3's defaults for everything else."""
+    import stable_baselines3
+
+    env, test_env = _make_env(env_fn, max_ep_len), _make_env(env_fn, max_ep_len)
+    model, state = _model(getattr(stable_baselines3, algorithm), logger, seed, env, policy="MlpPolicy",
+                          **algorithm_kwargs)
+    callback = _rows_callback(logger, False, steps_per_epoch, epochs, state, test_env, num_test_episodes, seed)
+    _learn(model, steps_per_epoch * epochs, callback)
+
+
 if __name__ == "__main__":
     import returns_suite   # bench/ is sys.path[0] when this file runs as a script
 
     ALGORITHMS = {"sb3_ppo": (returns_suite.ON_POLICY, sb3_ppo), "sb3_sac": (returns_suite.OFF_POLICY, sb3_sac),
-                  "sb3_td3": (returns_suite.OFF_POLICY, sb3_td3)}
+                  "sb3_td3": (returns_suite.OFF_POLICY, sb3_td3),
+                  "sb3_ppo_zoo": (returns_suite.ON_POLICY, sb3_ppo_zoo),
+                  "sb3_sac_zoo": (returns_suite.OFF_POLICY, sb3_sac_zoo),
+                  "sb3_td3_zoo": (returns_suite.OFF_POLICY, sb3_td3_zoo)}
     sys.exit(returns_suite.main(algorithms=ALGORITHMS, default_envs=ENVS, prog="python bench/sb3_returns.py",
                                 description=__doc__.split("\n\n")[0]))

@@ -6,8 +6,10 @@ you on your own runs:
 
     runs = load_runs("book/data/bench/course", complete_only=True)
     table = final_returns(runs)                         # {(algo, env): (mean, std, n)}
-    scores = normalized_scores(runs, random_returns)    # {algo: {env: [one score per seed]}}
+    off = by_family(runs)[OFF_POLICY]                   # the families are aggregated apart
+    scores = normalized_scores(off, random_returns, reference_returns)   # {algo: {env: [score per seed]}}
     iqm, low, high = iqm_with_interval(scores["sac"])
+    diff, low, high = mean_difference_interval(sac_returns, sb3_sac_returns)
 
 What is measured (the benchmark's metric, as in Spinning Up's): for the on-policy algorithms the average
 return of the training episodes of each epoch (``AverageEpRet``), for the off-policy ones the average return
@@ -152,28 +154,77 @@ def curves(runs, algo, env):
     return chosen[0].steps[:length], np.stack([run.returns[:length] for run in chosen])
 
 
-def normalized_scores(runs, random_returns, fraction=0.1):
-    """Each run's final return on a scale that the five tasks share: 0 is a uniformly random policy's
-    average return on the task, 1 the best mean final return that any of the algorithms in ``runs`` reached
-    there (the book's page passes spinup_lite's six only, so SB3 does not set the scale).
+ON_POLICY, OFF_POLICY = "on-policy", "off-policy"
+
+
+def family(run):
+    """``'on-policy'`` or ``'off-policy'``: which of the two measures ``run`` is judged by (its metric). The two
+    families have different budgets and metrics (training episodes of the stochastic policy, against
+    deterministic test episodes), so they are aggregated separately."""
+    return ON_POLICY if run.metric == ON_POLICY_METRIC else OFF_POLICY
+
+
+def by_family(runs):
+    """``{family: [runs]}`` (see :func:`family`), for aggregating each family on its own."""
+    groups = {}
+    for run in runs:
+        groups.setdefault(family(run), []).append(run)
+    return groups
+
+
+def normalized_scores(runs, random_returns, reference_returns, fraction=0.1):
+    """Each run's final return on a scale that the tasks share, fixed from outside the runs: 0 is a uniformly
+    random policy's average return on the task (committed, ``book/data/bench/random_returns.json``), 1 a
+    published reference score for the task (``book/data/bench/published.json``). Nothing in ``runs`` moves
+    the scale, so adding or dropping an algorithm changes no other algorithm's scores, and a bootstrap over
+    seeds never pins a task's winner at 1.
 
     Args:
-        runs (list of BenchRun): the runs (the best is taken among them, and only among them).
+        runs (list of BenchRun): the runs to score.
         random_returns (dict): env folder spelling (``'hopper-v5'``) -> a random policy's average return.
+        reference_returns (dict): env folder spelling -> the published score that counts as 1.
 
     Returns:
         ``{algo: {env: [score of each seed]}}``.
     """
-    table = final_returns(runs, fraction)
-    best = {}
-    for (algo, env), (mean, _, _) in table.items():
-        best[env] = max(best.get(env, -np.inf), mean)
     scores = {}
     for run in runs:
-        low, high = random_returns[run.env], best[run.env]
-        score = (final_return(run, fraction) - low) / (high - low) if high != low else 0.0
+        if run.env not in random_returns or run.env not in reference_returns:
+            raise UserError("no random return or no reference score for %s: add it to the tables passed to "
+                            "normalized_scores" % run.env)
+        low, high = random_returns[run.env], reference_returns[run.env]
+        if high == low:
+            raise UserError("the reference score of %s equals its random return (%r): it cannot be the 1 of "
+                            "the scale" % (run.env, low))
+        score = (final_return(run, fraction) - low) / (high - low)
         scores.setdefault(run.algo, {}).setdefault(run.env, []).append(float(score))
     return scores
+
+
+def mean_difference_interval(a, b, confidence=0.95, resamples=10000, seed=0):
+    """The difference of the means of two independent samples, ``mean(a) - mean(b)``, with a percentile
+    bootstrap interval: each resample redraws ``a`` and ``b`` separately, with replacement, at their own sizes.
+
+    With few values per sample the percentile interval is too narrow (with 3 seeds a resample can only take
+    10 distinct means), so read it as a lower bound on the uncertainty; with 8 seeds it is a fair guide.
+
+    Returns:
+        ``(difference, low, high)``.
+    """
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if len(a) == 0 or len(b) == 0:
+        raise ValueError("the difference of means needs at least one value on each side")
+    rng = np.random.default_rng(seed)
+    draws = (rng.choice(a, size=(resamples, len(a))).mean(axis=1)
+             - rng.choice(b, size=(resamples, len(b))).mean(axis=1))
+    alpha = (1 - confidence) / 2
+    low, high = np.quantile(draws, [alpha, 1 - alpha])
+    return float(a.mean() - b.mean()), float(low), float(high)
+
+
+def interval_verdict(low, high):
+    """What an interval of ``a - b`` decides: ``'a'`` (above 0), ``'b'`` (below 0) or ``None`` (it holds 0)."""
+    return "a" if low > 0 else "b" if high < 0 else None
 
 
 def interquartile_mean(values):

@@ -154,7 +154,8 @@ def test_sb3_runs_write_progress_in_our_format_and_continue_from_their_checkpoin
     pytest.importorskip("stable_baselines3", reason="bench/requirements.txt installs stable-baselines3")
     suite = _load_suite()
     data_dir = str(tmp_path / "bench")
-    command = _command(SB3_SUITE, "--budget", "smoke", "--envs", "Pendulum-v1", "--data_dir", data_dir)
+    command = _command(SB3_SUITE, "--budget", "smoke", "--envs", "Pendulum-v1", "--data_dir", data_dir,
+                       "--algos", "sb3_ppo", "sb3_sac", "sb3_td3")   # the matched settings (the Zoo's: below)
     runs = [("sb3-ppo", suite.ON_POLICY, 0), ("sb3-sac", suite.OFF_POLICY, 1), ("sb3-td3", suite.OFF_POLICY, 1)]
     temp = tmp_path / "tmp"   # the runs' temporary folder, to see that SB3 leaves nothing behind in it
     temp.mkdir()
@@ -191,6 +192,37 @@ def test_sb3_runs_write_progress_in_our_format_and_continue_from_their_checkpoin
         assert all(-3300 < value <= 0 for value in returns)
         assert {"AverageEpRet", "StdEpRet", "MaxEpRet", "MinEpRet", "Time"} <= set(rows[0].split("\t"))
         assert osp.isfile(osp.join(data_dir, name, name + "_s0", "config.json"))
+        if family == suite.ON_POLICY:   # SB3's own diagnostics of each update are kept, under its names
+            assert {"train/approx_kl", "train/clip_fraction", "train/value_loss", "train/n_updates"} <= set(
+                rows[0].split("\t"))
+            updates = _column(rows, "train/n_updates")
+            # at most train_pi_iters (80) gradient epochs per update, counted over the whole run
+            assert 0 < updates[0] <= 80 and updates[0] < updates[1] <= updates[0] + 80
+
+
+def test_sb3_zoo_ppo_keeps_its_normalisation_across_a_resume(tmp_path):
+    """The Zoo's PPO on Hopper-v5 (VecNormalize, 5 epochs per rollout, no KL stop): the running statistics of
+    the observations are saved with the checkpoint and come back, so after a resume they have counted every
+    step of the run, not only those after it."""
+    pytest.importorskip("stable_baselines3", reason="bench/requirements.txt installs stable-baselines3")
+    import pickle
+
+    data_dir = str(tmp_path / "bench")
+    command = _command(SB3_SUITE, "--budget", "smoke", "--algos", "sb3_ppo_zoo", "--data_dir", data_dir)
+    first = subprocess.run(command + ["--epochs", "1"], capture_output=True, text=True, env=_env())
+    assert first.returncode == 0, first.stdout[-2000:] + first.stderr[-2000:]
+    run_dir = osp.join(data_dir, "sb3-ppo-zoo_hopper-v5", "sb3-ppo-zoo_hopper-v5_s0")
+    assert "sb3_vecnormalize_200.pkl" in os.listdir(osp.join(run_dir, "pyt_save"))
+    second = subprocess.run(command, capture_output=True, text=True, env=_env())
+    assert second.returncode == 0 and "continued from its checkpoint" in second.stdout, second.stdout[-2000:]
+    rows = _progress(run_dir)
+    assert _column(rows, "TotalEnvInteracts") == [200.0, 400.0]
+    assert _column(rows, "train/n_updates") == [5.0, 10.0]   # the Zoo's n_epochs=5 and no target_kl
+    with open(osp.join(run_dir, "pyt_save", "sb3_vecnormalize_400.pkl"), "rb") as f:
+        statistics = pickle.load(f).obs_rms
+    # 400 steps and the first observation of each of the two launches (VecNormalize counts reset observations;
+    # a run that had lost its statistics at the resume would count 200 + 1)
+    assert statistics.count == pytest.approx(402, abs=0.01)
 
 
 def test_finished_files_lists_only_the_finished_runs(tmp_path, capsys):

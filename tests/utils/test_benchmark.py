@@ -77,13 +77,70 @@ def test_final_window_counts_the_epochs_of_the_last_tenth(tmp_path):
     assert benchmark.final_window(on) == 13 and benchmark.final_window(off) == 1
 
 
-def test_normalized_scores_put_random_at_zero_and_the_best_mean_at_one(tmp_path):
+def test_normalized_scores_put_random_at_zero_and_the_reference_at_one(tmp_path):
     write_run(tmp_path, "a", "t-v5", 0, [100.0], 1000)
     write_run(tmp_path, "a", "t-v5", 1, [300.0], 1000)
     write_run(tmp_path, "b", "t-v5", 0, [50.0], 1000)
-    scores = benchmark.normalized_scores(benchmark.load_runs(str(tmp_path)), {"t-v5": 0.0})
-    assert scores["a"]["t-v5"] == [pytest.approx(0.5), pytest.approx(1.5)]   # best mean is 200
-    assert scores["b"]["t-v5"] == [pytest.approx(0.25)]
+    runs = benchmark.load_runs(str(tmp_path))
+    # random -100, reference 400: x -> (x + 100) / 500
+    scores = benchmark.normalized_scores(runs, {"t-v5": -100.0}, {"t-v5": 400.0})
+    assert scores["a"]["t-v5"] == [pytest.approx(0.4), pytest.approx(0.8)]
+    assert scores["b"]["t-v5"] == [pytest.approx(0.3)]
+    with pytest.raises(UserError, match="no random return or no reference score for t-v5"):
+        benchmark.normalized_scores(runs, {"t-v5": 0.0}, {})
+    with pytest.raises(UserError, match="cannot be the 1 of the scale"):
+        benchmark.normalized_scores(runs, {"t-v5": 5.0}, {"t-v5": 5.0})
+
+
+def test_an_external_scale_pins_no_winner(tmp_path):
+    """The old scale put each task's best mean at 1, so adding a stronger algorithm moved everyone's scores and
+    the winner's mean was 1 by construction. With an external reference neither happens."""
+    write_run(tmp_path, "a", "t-v5", 0, [100.0], 1000)
+    write_run(tmp_path, "a", "t-v5", 1, [300.0], 1000)
+    before = benchmark.normalized_scores(benchmark.load_runs(str(tmp_path)), {"t-v5": 0.0}, {"t-v5": 1000.0})
+    write_run(tmp_path, "c", "t-v5", 0, [900.0], 1000)                     # a much better algorithm joins
+    after = benchmark.normalized_scores(benchmark.load_runs(str(tmp_path)), {"t-v5": 0.0}, {"t-v5": 1000.0})
+    assert after["a"] == before["a"] == {"t-v5": [pytest.approx(0.1), pytest.approx(0.3)]}
+    # The winner of the task (a alone, before) is not at 1, and its bootstrap interval has a width.
+    point, low, high = benchmark.iqm_with_interval(before["a"])
+    assert point == pytest.approx(0.2) and low < point < high and high < 1
+
+
+def test_families_are_told_apart_by_their_metric(tmp_path):
+    write_run(tmp_path, "ppo", "t-v5", 0, [1.0], 4000)
+    write_run(tmp_path, "sb3-ppo", "t-v5", 0, [1.0], 4000)
+    write_run(tmp_path, "sac", "t-v5", 0, [1.0], 10000, metric="AverageTestEpRet")
+    groups = benchmark.by_family(benchmark.load_runs(str(tmp_path)))
+    assert {name: sorted(run.algo for run in members) for name, members in groups.items()} == {
+        benchmark.ON_POLICY: ["ppo", "sb3-ppo"], benchmark.OFF_POLICY: ["sac"]}
+
+
+def test_mean_difference_interval_matches_the_normal_theory_on_large_samples():
+    # Known answer: two normal samples of 400 whose means differ by 0.5, sd 1; the 95 % interval of the
+    # difference is about mean_a - mean_b -/+ 1.96 * sqrt(1/400 + 1/400) = -/+ 0.139.
+    rng = np.random.default_rng(1)
+    a, b = rng.normal(0.5, 1.0, 400), rng.normal(0.0, 1.0, 400)
+    diff, low, high = benchmark.mean_difference_interval(a, b)
+    assert diff == pytest.approx(a.mean() - b.mean())
+    half = 1.96 * np.sqrt(a.var(ddof=1) / 400 + b.var(ddof=1) / 400)
+    assert low == pytest.approx(diff - half, abs=0.015) and high == pytest.approx(diff + half, abs=0.015)
+    assert benchmark.interval_verdict(low, high) == "a"
+    # No spread: the interval is the point. Same seed, same interval.
+    assert benchmark.mean_difference_interval([3.0, 3.0], [1.0]) == (2.0, 2.0, 2.0)
+    assert benchmark.mean_difference_interval(a, b) == (diff, low, high)
+    with pytest.raises(ValueError):
+        benchmark.mean_difference_interval([], [1.0])
+
+
+def test_mean_difference_interval_holds_zero_when_the_samples_overlap():
+    # Two seeds' worth of bimodal returns (Hopper at 100k: falls near 300 or hops near 3000): the interval of
+    # the difference spans 0 and the verdict is undecided; swapping the samples flips the interval.
+    a, b = [300.0, 3000.0, 2900.0], [320.0, 2950.0, 400.0]
+    diff, low, high = benchmark.mean_difference_interval(a, b)
+    assert low < 0 < high and benchmark.interval_verdict(low, high) is None
+    flipped = benchmark.mean_difference_interval(b, a)
+    assert flipped[0] == pytest.approx(-diff)
+    assert benchmark.interval_verdict(-1.0, -0.5) == "b"
 
 
 def test_interquartile_mean():
