@@ -2,7 +2,14 @@
 
     python bench/sb3_returns.py --budget course --workers 2     # Hopper-v5 and HalfCheetah-v5, 3 seeds each
     python bench/sb3_returns.py --budget course --status
-    python bench/sb3_returns.py --budget smoke --envs Pendulum-v1
+    python bench/sb3_returns.py --budget smoke --envs Pendulum-v1 --algos sb3_ppo sb3_sac sb3_td3
+    python bench/sb3_returns.py --budget course --algos sb3_ppo_zoo sb3_sac_zoo sb3_td3_zoo   # the RL Zoo's
+
+Two settings of each algorithm: ``sb3_ppo``, ``sb3_sac``, ``sb3_td3`` with spinup_lite's settings (below), and
+``sb3_ppo_zoo``, ``sb3_sac_zoo``, ``sb3_td3_zoo`` with the RL Zoo's tuned ones (``ZOO_PPO``, ``ZOO_SAC``,
+``ZOO_TD3`` near the end of the file, with the commits they come from), for Hopper-v5 and HalfCheetah-v5 only.
+The PPO rows also keep SB3's own diagnostics of each update, under SB3's names (``train/approx_kl``,
+``train/clip_fraction``, ``train/value_loss``, ``train/explained_variance``, ``train/n_updates``, ...).
 
 The same command line, budgets and machinery as ``bench/returns_suite.py`` (incremental, ``--workers``,
 ``--backend ray``), and the same data directory (``book/data/bench/course/`` for the course budget): the
