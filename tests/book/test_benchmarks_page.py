@@ -48,22 +48,65 @@ def test_only_progress_and_config_files_are_committed():
     assert names <= {"progress.txt", "config.json", "README.md"}, names
 
 
+# The seeds the page asks for on Hopper-v5 for SAC and TD3 (ours and SB3's matched), beside the budget's three.
+EIGHT_SEEDS = (0, 10, 20, 30, 40, 50, 60, 70)
+
+
 def test_committed_runs_are_the_course_budget_experiment():
-    """Every committed run has the budget's settings for its family, so the page compares like with like."""
+    """Every committed run has the budget's settings for its family, so the page compares like with like (the
+    RL Zoo runs keep the budget's length and rows, with the Zoo's own settings for the rest)."""
     spinup = {name for names in suite.FAMILIES.values() for name in names}
     for folder in sorted({Path(name).parent for name in committed_files() if name.endswith("config.json")}):
         config = json.loads((REPO_ROOT / folder / "config.json").read_text())
         algo = folder.name.split("_")[0]
         family = next((fam for fam, names in suite.FAMILIES.items() if algo in names),
-                      suite.ON_POLICY if algo == "sb3-ppo" else suite.OFF_POLICY)
+                      suite.ON_POLICY if algo.startswith("sb3-ppo") else suite.OFF_POLICY)
         expected = suite.BUDGETS["course"].settings(family)
+        matched = not algo.endswith("-zoo")
         for key in ("epochs", "steps_per_epoch") + (("batch_size", "num_test_episodes")
-                                                    if family == suite.OFF_POLICY else ()):
+                                                    if family == suite.OFF_POLICY and matched else ()):
             assert config[key] == expected[key], (folder, key)
         if algo in spinup:
             assert config["ac_kwargs"]["hidden_sizes"] == list(expected["hidden_sizes"]), folder
             assert config["ac_kwargs"]["activation"].endswith(expected["activation"]), folder
-        assert int(folder.name.rsplit("_s", 1)[1]) in suite.BUDGETS["course"].seeds[family]
+        seed = int(folder.name.rsplit("_s", 1)[1])
+        more_seeds = algo in ("sac", "td3", "sb3-sac", "sb3-td3") and "hopper-v5" in folder.name
+        assert seed in (EIGHT_SEEDS if more_seeds else suite.BUDGETS["course"].seeds[family]), folder
+
+
+def test_committed_diagnosis_runs_are_progress_and_config_only():
+    """book/data/bench/diagnosis holds the PPO diagnosis runs (Hopper-v5, seed 0), progress and config only; the
+    SB3 rerun with diagnostics has the committed SB3 run's returns, epoch for epoch (the page says so)."""
+    listed = subprocess.run(["git", "ls-files", "--", "book/data/bench/diagnosis"], cwd=REPO_ROOT,
+                            capture_output=True, text=True).stdout.split()
+    if not listed:
+        pytest.skip("no diagnosis run committed yet")
+    assert {Path(name).name for name in listed} <= {"progress.txt", "config.json"}
+    rerun = REPO_ROOT / "book" / "data" / "bench" / "diagnosis" / "sb3-ppo_hopper-v5" / "sb3-ppo_hopper-v5_s0"
+    if (rerun / "progress.txt").is_file():
+        columns = benchmark.read_progress_columns(str(rerun / "progress.txt"))
+        original = benchmark.read_progress_columns(str(DATA / "sb3-ppo_hopper-v5" / "sb3-ppo_hopper-v5_s0" /
+                                                       "progress.txt"))
+        n = len(columns["AverageEpRet"])
+        assert n > 0 and list(columns["AverageEpRet"]) == list(original["AverageEpRet"][:n])
+        assert {"train/approx_kl", "train/explained_variance", "train/n_updates"} <= set(columns)
+
+
+def test_published_scores_name_their_source_and_cover_the_scale():
+    """Every published number has a source with its versions and budget; the reference of each family (the 1 of
+    the normalised scores) has a score on every task of the suite."""
+    published = json.loads((REPO_ROOT / "book" / "data" / "bench" / "published.json").read_text())
+    for name, source in published["sources"].items():
+        assert {"title", "where", "task_versions", "budget_steps", "statistic", "has_no"} <= set(source), name
+    for score in published["scores"]:
+        assert score["source"] in published["sources"] and score["steps"] in (1_000_000, 3_000_000), score
+        assert isinstance(score["mean"], (int, float))
+    for family in ("on-policy", "off-policy"):
+        reference = published["reference"][family]
+        tasks = {score["task"] for score in published["scores"]
+                 if (score["source"], score["algo"], score["steps"]) ==
+                 (reference["source"], reference["algo"], reference["steps"])}
+        assert tasks == {env.split("-")[0] for env in suite.ENVS}, family
 
 
 def test_final_returns_table_recomputed_from_a_progress_file():
@@ -115,12 +158,14 @@ def test_the_page_draws_its_numbers_from_the_data_not_from_prose():
 
 
 def synthetic_run(folder: Path, epochs: int, steps_per_epoch: int, metric: str, final: float,
-                  seconds_per_epoch: float = 30.0) -> None:
-    """A finished run whose metric is ``final`` at every epoch (so its final return is ``final``)."""
+                  seconds_per_epoch: float = 30.0, extra: dict | None = None) -> None:
+    """A finished run whose metric is ``final`` at every epoch (so its final return is ``final``); ``extra``:
+    column -> function of the epoch, for diagnostics columns."""
     folder.mkdir(parents=True)
-    rows = ["Epoch\t%s\tTotalEnvInteracts\tTime" % metric]
-    rows += ["%d\t%r\t%d\t%r" % (i, final, (i + 1) * steps_per_epoch, seconds_per_epoch * (i + 1))
-             for i in range(epochs)]
+    extra = extra or {}
+    rows = ["\t".join(["Epoch", metric, "TotalEnvInteracts", "Time"] + list(extra))]
+    rows += ["\t".join(["%d" % i, repr(final), "%d" % ((i + 1) * steps_per_epoch), repr(seconds_per_epoch * (i + 1))]
+                       + [repr(float(f(i))) for f in extra.values()]) for i in range(epochs)]
     (folder / "progress.txt").write_text("\n".join(rows) + "\n")
     (folder / "config.json").write_text(json.dumps(dict(epochs=epochs, steps_per_epoch=steps_per_epoch)))
 
@@ -140,11 +185,12 @@ def test_the_page_runs_every_branch_on_complete_data(tmp_path):
         (course / name).symlink_to(REPO_ROOT / name, target_is_directory=True)
     data = course / "book" / "data" / "bench" / "course"
     data.mkdir(parents=True)
-    (data.parent / "random_returns.json").write_text((REPO_ROOT / "book" / "data" / "bench" /
-                                                      "random_returns.json").read_text())
+    for name in ("random_returns.json", "published.json"):
+        (data.parent / name).write_text((REPO_ROOT / "book" / "data" / "bench" / name).read_text())
     budget = suite.BUDGETS["course"]
     finals = {"vpg": 100.0, "trpo": 200.0, "ppo": 300.0, "ddpg": 400.0, "td3": 500.0, "sac": 600.0,
-              "sb3-ppo": 300.0, "sb3-sac": 595.0, "sb3-td3": 495.0}
+              "sb3-ppo": 150.0, "sb3-sac": 595.0, "sb3-td3": 495.0}
+    on_settings = budget.settings(suite.ON_POLICY)
     for algo, final in finals.items():
         family = suite.OFF_POLICY if algo in ("ddpg", "td3", "sac", "sb3-sac", "sb3-td3") else suite.ON_POLICY
         settings = budget.settings(family)
@@ -152,21 +198,41 @@ def test_the_page_runs_every_branch_on_complete_data(tmp_path):
             name = f"{algo}_hopper-v5"
             synthetic_run(data / name / f"{name}_s{seed}", settings["epochs"], settings["steps_per_epoch"],
                           suite.METRIC[family], final + seed,
-                          seconds_per_epoch=100.0 if family == suite.OFF_POLICY else 3.0)
+                          seconds_per_epoch=100.0 if family == suite.OFF_POLICY else 3.0,
+                          extra={"StopIter": lambda i: 50} if algo == "ppo" else None)
+    # The diagnosis: SB3's rerun (30 epochs, 60 gradient epochs per update, a useless critic) and our PPO with
+    # SB3's value regime, finished at 170: nearer SB3's 150 than our 300, so the verdict is the value regime.
+    diagnosis = data.parent / "diagnosis"
+    synthetic_run(diagnosis / "sb3-ppo_hopper-v5" / "sb3-ppo_hopper-v5_s0", 30, on_settings["steps_per_epoch"],
+                  "AverageEpRet", 150.0, extra={"train/n_updates": lambda i: 60 * (i + 1),
+                                                "train/explained_variance": lambda i: 0.02})
+    (diagnosis / "sb3-ppo_hopper-v5" / "sb3-ppo_hopper-v5_s0" / "config.json").write_text(
+        json.dumps(dict(epochs=on_settings["epochs"], steps_per_epoch=on_settings["steps_per_epoch"])))
+    synthetic_run(diagnosis / "ppo-sb3-value_hopper-v5" / "ppo-sb3-value_hopper-v5_s0", on_settings["epochs"],
+                  on_settings["steps_per_epoch"], "AverageEpRet", 170.0)
     notebook = nbformat.read(REPO_ROOT / "notebooks" / "en" / "benchmarks.ipynb", as_version=4)
     NotebookClient(notebook, timeout=300, resources={"metadata": {"path": str(course / "notebooks" / "en")}}).execute()
     text = "".join(output.get("text", "") + output.get("data", {}).get("text/markdown", "")
                    for cell in notebook.cells if cell.cell_type == "code" for output in cell.outputs)
-    assert "in all 27 of 108 runs" in text
-    assert "tasks in the aggregate: Hopper-v5" in text
-    # SAC has the best mean on Hopper (610 with seeds 0, 10, 20): its normalised scores straddle 1.
-    assert "SAC   IQM  1.00" in text
-    # Our PPO (310 on average) over SB3's (310): ratio 1.00; TD3 (510) over SB3's TD3 (505): 1.01. The
-    # spread of seeds 0, 10, 20 is their sample standard deviation, 10 (the population one would be 8).
-    assert "| Hopper-v5 | PPO 310 ± 10 (3) | 310 ± 10 (3) | 1.00 |" in text
-    assert "| Hopper-v5 | TD3 510 ± 10 (3) | 505 ± 10 (3) | 1.01 |" in text
+    assert "in all 27 of 126 runs" in text
+    assert "on-policy: tasks in the aggregate: Hopper-v5" in text
+    # The external scale: Hopper's random return is 0, Spinning Up's PPO (1850) and SAC (3150) at 1M are 1.
+    # PPO's seeds 300, 310, 320 -> IQM (310 - 31.09) / (1850 - 31.09) = 0.15; SAC's 610 -> 0.19.
+    assert "PPO   IQM  0.15" in text and "SAC   IQM  0.19" in text
+    # Equal settings: our PPO 310 against SB3's 160 (seeds 0, 10, 20: sample std 10, the population one 8).
+    assert re.search(r"\| Hopper-v5 \| PPO \| 310 ± 10 \(3\) \| 160 ± 10 \(3\) \| \+150 \[\+1\d\d, \+1\d\d\] \| "
+                     r"spinup_lite higher \|", text)
+    assert re.search(r"\| Hopper-v5 \| TD3 \| 510 ± 10 \(3\) \| 505 ± 10 \(3\) \| \+5 \[-\d+, \+\d+\] \| undecided \|", text)
+    assert "SB3 PPO Zoo Hopper-v5: python bench/sb3_returns.py --budget course --algos sb3_ppo_zoo" in text
+    assert "SAC      Hopper-v5: 3 of 8 seeds; python bench/returns_suite.py --budget course --algos sac" in text
+    # The diagnosis, computed from the synthetic runs.
+    assert re.search(r"policy gradient steps\s+60\.0\s+50\.0", text)
+    assert "verdict: the value regime accounts for most of the gap" in text
     assert "epochs in a final return: on-policy 13, off-policy 1" in text
     # A synthetic on-policy run takes 125 epochs of 3 s (6.25 min), an off-policy one 10 of 100 s (16.7 min).
     assert re.search(r"SAC\s+16\.7\s+2\.7×", text) and re.search(r"PPO\s+6\.2\s*\n", text)
     assert "77% of it off-policy" in text
     assert "training time of the 27 finished runs" in text
+    # Priced: 3 × 15 runs × 6.25 min × 6 + 3 × 50 runs × 16.67 min × 30 = 28.1 + 1250 core-hours.
+    assert "the full budget: about 1,278 core-hours, 53 core-days" in text
+    assert "| Hopper-v5 | PPO | 2,383 ± 272 | CleanRL, v4 | 1M | 310 ± 10 (3) | 0.50 |" in text
