@@ -227,7 +227,8 @@ def test_the_page_runs_every_branch_on_complete_data(tmp_path):
     assert "SAC      Hopper-v5: 3 of 8 seeds; python bench/returns_suite.py --budget course --algos sac" in text
     # The diagnosis, computed from the synthetic runs.
     assert re.search(r"policy gradient steps\s+60\.0\s+50\.0", text)
-    assert "verdict: the value regime accounts for most of the gap" in text
+    # (300 - 170) / (300 - 150) of the gap closed by the variant
+    assert "verdict: SB3's value regime alone closes 87% of the gap, so it accounts for most of it" in text
     assert "epochs in a final return: on-policy 13, off-policy 1" in text
     # A synthetic on-policy run takes 125 epochs of 3 s (6.25 min), an off-policy one 10 of 100 s (16.7 min).
     assert re.search(r"SAC\s+16\.7\s+2\.7×", text) and re.search(r"PPO\s+6\.2\s*\n", text)
