@@ -1,9 +1,11 @@
 """Tests of bench/ppo_value_regime.py: spinup_lite's PPO with SB3's value-function regime."""
 import importlib.util
+import os
 import os.path as osp
+import subprocess
+import sys
 
 import gymnasium as gym
-import pytest
 import torch
 
 REPO = osp.dirname(osp.dirname(osp.dirname(osp.abspath(__file__))))
@@ -43,12 +45,9 @@ def test_the_value_function_takes_exactly_the_policy_steps_at_the_policy_learnin
 
 
 def test_the_regime_runs_through_the_suite_command(tmp_path):
-    import subprocess
-    import sys
-
     result = subprocess.run([sys.executable, osp.join(REPO, "bench", "ppo_value_regime.py"), "--budget", "smoke",
                              "--envs", "CartPole-v1", "--data_dir", str(tmp_path)],
-                            capture_output=True, text=True, env=dict(__import__("os").environ, SPINUP_LITE_WAIT="0"))
+                            capture_output=True, text=True, env=dict(os.environ, SPINUP_LITE_WAIT="0"))
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
     progress = tmp_path / "ppo-sb3-value_cartpole-v1" / "ppo-sb3-value_cartpole-v1_s0" / "progress.txt"
     lines = progress.read_text().splitlines()

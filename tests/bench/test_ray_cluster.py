@@ -10,6 +10,7 @@ head. This is the full budget's way of running (bench/README.md, "On several mac
 import json
 import os
 import os.path as osp
+import shutil
 import signal
 import socket
 import subprocess
@@ -88,6 +89,7 @@ def two_node_cluster(tmp_path):
         for process in (worker, head):
             if process is not None:
                 _kill_group(process)
+        shutil.rmtree(temp_dir, ignore_errors=True)
 
 
 def _runs_on(node):
