@@ -371,14 +371,24 @@ ZOO_TD3 = dict(learning_starts=10000, noise_std=0.1, train_freq=1, gradient_step
 # entry's gamma for its return estimate.
 
 
-def _zoo_entry(table, env_fn):
-    """The row of ``table`` for the task ``env_fn`` makes (a one-line error for a task the table lacks)."""
+# The tasks the settings above are for: ZOO_SAC and ZOO_TD3 are the Zoo's MuJoCo defaults, not settings for
+# any task (the Zoo tunes Pendulum, say, differently).
+ZOO_TASKS = tuple(ZOO_PPO)
+
+
+def _zoo_task(env_fn):
+    """The Gymnasium id of the task ``env_fn`` makes; a one-line error for one the Zoo settings here are not for."""
     from spinup_lite.utils.errors import UserError
 
     env_id = env_fn().spec.id
-    if env_id not in table:
-        raise UserError("the RL Zoo settings here cover %s, not %s" % (", ".join(table), env_id))
-    return table[env_id]
+    if env_id not in ZOO_TASKS:
+        raise UserError("the RL Zoo settings here cover %s, not %s" % (", ".join(ZOO_TASKS), env_id))
+    return env_id
+
+
+def _zoo_entry(table, env_fn):
+    """The row of ``table`` for the task ``env_fn`` makes (a one-line error for a task it lacks)."""
+    return table[_zoo_task(env_fn)]
 
 
 def sb3_ppo_zoo(env_fn, ac_kwargs=dict(), seed=0, steps_per_epoch=4000, epochs=50, max_ep_len=1000,
@@ -440,6 +450,8 @@ def _zoo_off_policy(algorithm, env_fn, seed, steps_per_epoch, epochs, num_test_e
                     **algorithm_kwargs):
     """Train SB3's ``algorithm`` with ``algorithm_kwargs`` and SB3's defaults for everything else."""
     import stable_baselines3
+
+    _zoo_task(env_fn)
 
     env, test_env = _make_env(env_fn, max_ep_len), _make_env(env_fn, max_ep_len)
     model, state = _model(getattr(stable_baselines3, algorithm), logger, seed, env, policy="MlpPolicy",
