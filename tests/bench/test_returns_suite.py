@@ -264,9 +264,9 @@ def test_sb3_replay_buffer_comes_back_row_for_row(tmp_path):
             assert numpy.array_equal(getattr(loaded, name), getattr(saved, name)), name
 
 
-def test_sb3_zoo_settings_cover_the_two_tasks_and_refuse_others(tmp_path):
+def test_sb3_zoo_settings_cover_the_two_tasks_and_refuse_others():
     """The Zoo tables hold Hopper-v5 and HalfCheetah-v5 (the v4 entries); any other task is a one-line error
-    from the command, before anything trains."""
+    before anything trains (SAC's and TD3's settings are the Zoo's MuJoCo defaults, not for Pendulum)."""
     pytest.importorskip("stable_baselines3", reason="bench/requirements.txt installs stable-baselines3")
     spec = importlib.util.spec_from_file_location("sb3_returns", SB3_SUITE)
     sb3_returns = importlib.util.module_from_spec(spec)
@@ -276,8 +276,10 @@ def test_sb3_zoo_settings_cover_the_two_tasks_and_refuse_others(tmp_path):
     assert dict(zip(sb3_returns.ZOO_PPO_FIELDS, sb3_returns.ZOO_PPO["Hopper-v5"])) == dict(
         n_steps=512, batch_size=32, gamma=0.999, learning_rate=9.80828e-05, ent_coef=0.00229519, clip_range=0.2,
         n_epochs=5, gae_lambda=0.99, max_grad_norm=0.7, vf_coef=0.835671)
-    result = subprocess.run(_command(SB3_SUITE, "--budget", "smoke", "--algos", "sb3_sac_zoo", "--envs",
-                                     "Pendulum-v1", "--data_dir", str(tmp_path)), capture_output=True, text=True,
-                            env=_env())
-    assert result.returncode != 0
-    assert "the RL Zoo settings here cover Hopper-v5, HalfCheetah-v5, not Pendulum-v1" in result.stdout + result.stderr
+    import gymnasium as gym
+
+    from spinup_lite.utils.errors import UserError
+
+    assert sb3_returns._zoo_task(lambda: gym.make("Hopper-v5")) == "Hopper-v5"
+    with pytest.raises(UserError, match="the RL Zoo settings here cover Hopper-v5, HalfCheetah-v5, not Pendulum-v1"):
+        sb3_returns._zoo_task(lambda: gym.make("Pendulum-v1"))
