@@ -14,11 +14,12 @@ import pytest
 from spinup_lite.grade import grade_file
 
 REPO_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-MAX_SCORE = {"1.1": 10, "1.2": 13, "1.3": 16}
+MAX_SCORE = {"1.1": 10, "1.2": 13, "1.3": 16, "3.1": 9}
 
 
 def path_of(folder, exercise):
-    return os.path.join(REPO_ROOT, folder, "problem_set_1", "exercise%s.py" % exercise.replace(".", "_"))
+    problem_set = exercise.split(".")[0]
+    return os.path.join(REPO_ROOT, folder, "problem_set_" + problem_set, "exercise%s.py" % exercise.replace(".", "_"))
 
 
 @pytest.mark.parametrize("exercise", sorted(MAX_SCORE))
@@ -26,7 +27,7 @@ def test_reference_solution_gets_full_marks(exercise):
     report = grade_file(path_of("solutions", exercise), seed=0)
     assert report.full_marks, report.text()
     assert report.score == report.max_score == MAX_SCORE[exercise], report.text()
-    if exercise == "1.1":  # public checks a student sees, and hidden ones that catch a hard-coded answer
+    if exercise in ("1.1", "3.1"):  # public checks a student sees, and hidden ones that catch a hard-coded answer
         assert any(r.hidden for r in report.results) and any(not r.hidden for r in report.results)
 
 

@@ -11,6 +11,7 @@ EXERCISES = {
     "1.1": Exercise("1.1", "Gaussian log-likelihood", ("gaussian_likelihood",)),
     "1.2": Exercise("1.2", "a diagonal Gaussian policy for PPO", ("ExerciseActorCritic",)),
     "1.3": Exercise("1.3", "TD3's target and losses", ("compute_target", "compute_loss_q", "compute_loss_pi")),
+    "3.1": Exercise("3.1", "the Double DQN target", ("double_dqn_target",)),
 }
 for _id, _exercise in EXERCISES.items():
     _exercise.checks = PUBLIC[_id] + HIDDEN[_id]

@@ -9,6 +9,7 @@ from spinup_lite.grade.base import Check, Later
 
 # Imported when a check first needs them (they import torch): see base.later.
 ex1_1, ex1_2, ex1_3 = Later("ex1_1"), Later("ex1_2"), Later("ex1_3")
+ex3_1 = Later("ex3_1")
 
 
 def drawn(builder, **kwargs):
@@ -62,5 +63,16 @@ HIDDEN = {
               drawn(ex1_3.make_case, part="loss_q", batch=1), ex1_3.evaluate_loss_q, hidden=True),
         Check("compute_loss_pi: single-dimension action, batch of 5", 1, "td3",
               drawn(ex1_3.make_case, part="loss_pi", batch=5, act_dim=1), ex1_3.evaluate_loss_pi, hidden=True),
+    ],
+    "3.1": [
+        Check("double_dqn_target: fresh random batch, gamma 0.9, 18 actions (as many as Atari's)", 2,
+              "double_dqn_target", drawn(ex3_1.make_case, batch=64, n_actions=18, gamma=0.9),
+              ex3_1.evaluate_target, hidden=True),
+        Check("double_dqn_target: terminal transitions (done = 1) do not bootstrap", 1, "double_dqn_target",
+              drawn(ex3_1.make_case, done_fraction=0.8), ex3_1.evaluate_target, hidden=True),
+        Check("double_dqn_target: batch of one, two actions", 1, "double_dqn_target",
+              drawn(ex3_1.make_case, batch=1, n_actions=2), ex3_1.evaluate_target, hidden=True),
+        Check("double_dqn_target: the inputs are not changed in place", 1, "double_dqn_target",
+              drawn(ex3_1.make_case, batch=16), ex3_1.evaluate_inputs_unchanged, hidden=True),
     ],
 }

@@ -241,9 +241,32 @@ def probe_td3(namespace, options, arrays, work_dir):
     return meta, outputs
 
 
+# ----------------------------------------------------------------------------------------------------------
+# Exercise 3.1: the Double DQN target
+# ----------------------------------------------------------------------------------------------------------
+
+def probe_double_dqn_target(namespace, options, arrays, work_dir):
+    """Call ``double_dqn_target(rew, done, q_next_online, q_next_target, gamma)``.
+
+    The two Q tables require gradients, as they do when they come straight out of the networks, so that a
+    target built with a graph is noticed. The inputs are recorded again afterwards, to catch in-place changes.
+    """
+    fn = get_name(namespace, "double_dqn_target")
+    inputs = dict(rew=torch.as_tensor(arrays["rew"]), done=torch.as_tensor(arrays["done"]),
+                  q_next_online=torch.tensor(arrays["q_next_online"], requires_grad=True),
+                  q_next_target=torch.tensor(arrays["q_next_target"], requires_grad=True))
+    target = fn(inputs["rew"], inputs["done"], inputs["q_next_online"], inputs["q_next_target"], options["gamma"])
+    meta, outputs = {}, {}
+    record(meta, outputs, "target", target)
+    for name, value in inputs.items():
+        outputs["after_" + name] = value.detach().to(torch.float64).numpy()
+    return meta, outputs
+
+
 PROBES = {
     "gaussian_likelihood": probe_gaussian_likelihood,
     "ppo_actor_critic": probe_ppo_actor_critic,
     "ppo_training": probe_ppo_training,
     "td3": probe_td3,
+    "double_dqn_target": probe_double_dqn_target,
 }

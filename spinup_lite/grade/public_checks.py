@@ -11,6 +11,7 @@ from spinup_lite.grade.base import Check, Later
 
 # Imported when a check first needs them (they import torch): see base.later.
 ex1_1, ex1_2, ex1_3 = Later("ex1_1"), Later("ex1_2"), Later("ex1_3")
+ex3_1 = Later("ex3_1")
 
 
 def fixed(seed, builder, **kwargs):
@@ -46,5 +47,11 @@ PUBLIC = {
               fixed(303, ex1_3.make_case, part="loss_q"), ex1_3.evaluate_loss_q),
         Check("compute_loss_pi: value, and gradients reach pi", 2, "td3",
               fixed(304, ex1_3.make_case, part="loss_pi"), ex1_3.evaluate_loss_pi),
+    ],
+    "3.1": [
+        Check("double_dqn_target: random batch (batch 32, 4 actions)", 3, "double_dqn_target",
+              fixed(311, ex3_1.make_case), ex3_1.evaluate_target),
+        Check("double_dqn_target: the target carries no gradient", 1, "double_dqn_target",
+              fixed(312, ex3_1.make_case, batch=8), ex3_1.evaluate_target_no_grad),
     ],
 }
