@@ -23,6 +23,7 @@ parts:
       - file: book/en/vpg
       - file: book/en/trpo
       - file: book/en/ppo
+      - file: book/en/dqn
       - file: book/en/ddpg
       - file: book/en/td3
       - file: book/en/sac
@@ -62,6 +63,7 @@ parts:
       - file: book/zh/vpg
       - file: book/zh/trpo
       - file: book/zh/ppo
+      - file: book/zh/dqn
       - file: book/zh/ddpg
       - file: book/zh/td3
       - file: book/zh/sac
