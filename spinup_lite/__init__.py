@@ -11,7 +11,7 @@ import importlib
 __version__ = "0.1.0"
 
 ON_POLICY = ("vpg", "trpo", "ppo")
-OFF_POLICY = ("ddpg", "td3", "sac")
+OFF_POLICY = ("ddpg", "td3", "sac", "dqn")
 ALGOS = ON_POLICY + OFF_POLICY
 
 __all__ = list(ALGOS)

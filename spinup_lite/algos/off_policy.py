@@ -33,9 +33,9 @@ import os
 
 import numpy as np
 import torch
-from gymnasium import spaces
 
 from spinup_lite.utils import parallel
+from spinup_lite.utils.space_checks import check_action_space, check_flat_observations  # noqa: F401
 from spinup_lite.utils.errors import UserError
 
 
@@ -135,23 +135,11 @@ def require_single_process(algo_name):
         raise UserError("%s runs in one process; use vpg, trpo or ppo for --cpu N" % algo_name)
 
 
-def check_action_space(action_space, algo_name):
-    """Raise :class:`UserError` unless ``action_space`` is a bounded, symmetric ``Box`` (low == -high).
+def make_envs(env_fn, seed, algo_name, check_actions=check_action_space):
+    """Build the training and the test environment, check their spaces, and seed both.
 
-    The actors squash their output with tanh and multiply by ``high``, which covers ``[low, high]`` only
-    when the bounds are finite and symmetric.
-    """
-    if not isinstance(action_space, spaces.Box):
-        raise UserError("%s needs a continuous (Box) action space but the environment's is %s; use vpg, trpo "
-                        "or ppo for discrete actions" % (algo_name, type(action_space).__name__))
-    if not (np.all(np.isfinite(action_space.high)) and np.allclose(action_space.low, -action_space.high)):
-        raise UserError("%s needs finite action bounds with low == -high, got low=%s high=%s; wrap the "
-                        "environment in gymnasium.wrappers.RescaleAction(env, -1, 1)"
-                        % (algo_name, action_space.low, action_space.high))
-
-
-def make_envs(env_fn, seed, algo_name):
-    """Build the training and the test environment, check the action space, and seed both.
+    ``check_actions(action_space, algo_name)`` raises :class:`UserError` for an action space the algorithm
+    cannot use: a symmetric bounded Box by default (DDPG, TD3, SAC); DQN passes its Discrete check.
 
     The training env is seeded with ``seed`` (its first ``reset`` and its action space, whose RNG draws the
     random warm-up actions); the test env with ``seed + 1`` so that test episodes start from different
@@ -163,10 +151,8 @@ def make_envs(env_fn, seed, algo_name):
         ``(env, test_env)``
     """
     env, test_env = env_fn(), env_fn()
-    check_action_space(env.action_space, algo_name)
-    if not isinstance(env.observation_space, spaces.Box) or len(env.observation_space.shape) != 1:
-        raise UserError("%s needs observations that are flat vectors (a 1-D Box space), got %s; flatten them "
-                        "with gymnasium.wrappers.FlattenObservation" % (algo_name, env.observation_space))
+    check_actions(env.action_space, algo_name)
+    check_flat_observations(env.observation_space, algo_name)
     env.reset(seed=seed)
     env.action_space.seed(seed)
     test_env.reset(seed=seed + 1)
@@ -355,6 +341,71 @@ def run_test_episodes(test_env, get_action, num_episodes, max_ep_len, logger):
         logger.store(TestEpRet=ep_ret, TestEpLen=ep_len)
 
 
+def load_resume_point(logger, env, test_env, replay_buffer, checkpoint_items, counters):
+    """Where a run starts: a fresh start, or the last checkpoint when the logger was made with ``resume=True``.
+
+    On resume, the networks, optimizers and tensors of ``checkpoint_items``, the replay buffer, the test
+    env's random generator and (through the logger) every other random generator get their saved state.
+
+    Args:
+        counters (dict): name -> starting value of the loop's own counters (e.g. ``t=0``); each is replaced
+            by its saved value on resume.
+
+    Returns:
+        ``(first_epoch, elapsed_before, counters)``: the epoch to run next (1 on a fresh start), the seconds
+        the run had taken before, and the counters as ints.
+    """
+    counters = dict(counters)
+    state = logger.load_checkpoint(env=env)
+    if state is None:
+        return 1, 0.0, counters
+    for name, obj in checkpoint_items.items():
+        _restore(obj, state[name])
+    replay_buffer.load_state_dict(state["replay_buffer"])
+    test_env.unwrapped.np_random.bit_generator.state = state["test_env_rng"]
+    counters = {name: int(state[name]) for name in counters}
+    return int(state["epoch"]) + 1, float(state["elapsed"]), counters
+
+
+def end_epoch(epoch, epochs, elapsed, counters, *, env, test_env, logger, get_action, replay_buffer,
+              checkpoint_items, log_keys, num_test_episodes, max_ep_len, save_freq):
+    """What ends every epoch of an off-policy run: test, save the model, log one row, write a resume point.
+
+    Args:
+        epoch, epochs (int): the epoch just finished and the last one.
+        elapsed (float): seconds since the run began (resumed runs included).
+        counters (dict): the loop's counters (``t``, the number of environment steps so far, is logged as
+            TotalEnvInteracts); all of them go into the checkpoint.
+        get_action (callable): ``get_action(obs, deterministic)``; the test episodes use
+            ``deterministic=True``.
+        the others: as in :func:`train_loop`.
+
+    Columns: Epoch, EpRet (with min and max), TestEpRet (with min and max), EpLen, TestEpLen,
+    TotalEnvInteracts, then the algorithm's ``log_keys`` in their order, then Time.
+    """
+    run_test_episodes(test_env, get_action, num_test_episodes, max_ep_len, logger)
+    if epoch % save_freq == 0 or epoch == epochs:
+        logger.save_state({"env": env}, None)
+
+    logger.log_tabular("Epoch", epoch)
+    logger.log_tabular("EpRet", with_min_and_max=True)
+    logger.log_tabular("TestEpRet", with_min_and_max=True)
+    logger.log_tabular("EpLen", average_only=True)
+    logger.log_tabular("TestEpLen", average_only=True)
+    logger.log_tabular("TotalEnvInteracts", counters["t"])
+    for key, options in log_keys.items():
+        logger.log_tabular(key, **options)
+    logger.log_tabular("Time", elapsed)
+    logger.dump_tabular()
+
+    # Every epoch ends with a resume point (after dump_tabular, so progress.txt never lags behind it).
+    checkpoint = {name: _snapshot(obj) for name, obj in checkpoint_items.items()}
+    checkpoint.update(counters)
+    checkpoint.update(epoch=epoch, elapsed=elapsed, replay_buffer=replay_buffer.state_dict(),
+                      test_env_rng=test_env.unwrapped.np_random.bit_generator.state)
+    logger.save_checkpoint(checkpoint, env=env)
+
+
 def train_loop(env, test_env, logger, replay_buffer, get_action, update, checkpoint_items, log_keys, *,
                steps_per_epoch, epochs, start_steps, update_after, batch_size, max_ep_len, num_test_episodes,
                update_every, save_freq):
@@ -378,9 +429,10 @@ def train_loop(env, test_env, logger, replay_buffer, get_action, update, checkpo
         update_every, save_freq: as documented in the algorithms (the schedule: see this module's docstring).
 
     Resuming: when the logger was made with ``resume=True`` the checkpoint restores the networks, optimizers,
-    replay buffer, counters and all random number generators; the episode that was running at the end of the
-    saved epoch is abandoned and a new one starts with ``env.reset()`` (its transitions stay in the buffer).
-    When episodes end exactly at epoch boundaries, a resumed run continues exactly like an uninterrupted one.
+    replay buffer, counters and all random number generators (:func:`load_resume_point`); the episode that
+    was running at the end of the saved epoch is abandoned and a new one starts with ``env.reset()`` (its
+    transitions stay in the buffer). When episodes end exactly at epoch boundaries, a resumed run continues
+    exactly like an uninterrupted one.
 
     Checkpoint cost: the filled part of the replay buffer is written every epoch,
     ``(2 * obs_dim + act_dim + 2) * 4`` bytes per transition: 110 MB and about 0.7 s for a full 1M buffer on
@@ -394,15 +446,9 @@ def train_loop(env, test_env, logger, replay_buffer, get_action, update, checkpo
     if steps_per_epoch < 1 or epochs < 1:
         raise UserError("steps_per_epoch and epochs must be at least 1, got %r and %r" % (steps_per_epoch, epochs))
 
-    t, first_epoch, num_updates, pending, elapsed_before = 0, 1, 0, 0, 0.0
-    state = logger.load_checkpoint(env=env)
-    if state is not None:
-        for name, obj in checkpoint_items.items():
-            _restore(obj, state[name])
-        replay_buffer.load_state_dict(state["replay_buffer"])
-        test_env.unwrapped.np_random.bit_generator.state = state["test_env_rng"]
-        t, num_updates, pending = int(state["t"]), int(state["num_updates"]), int(state["pending"])
-        first_epoch, elapsed_before = int(state["epoch"]) + 1, float(state["elapsed"])
+    first_epoch, elapsed_before, counters = load_resume_point(
+        logger, env, test_env, replay_buffer, checkpoint_items, dict(t=0, num_updates=0, pending=0))
+    t, num_updates, pending = counters["t"], counters["num_updates"], counters["pending"]
 
     start_time = time.time()
     obs, ep_ret, ep_len = None, 0.0, 0
@@ -442,25 +488,8 @@ def train_loop(env, test_env, logger, replay_buffer, get_action, update, checkpo
                         num_updates += 1
                 pending -= num_due
 
-        run_test_episodes(test_env, get_action, num_test_episodes, max_ep_len, logger)
-        if epoch % save_freq == 0 or epoch == epochs:
-            logger.save_state({"env": env}, None)
-
-        elapsed = elapsed_before + time.time() - start_time
-        logger.log_tabular("Epoch", epoch)
-        logger.log_tabular("EpRet", with_min_and_max=True)
-        logger.log_tabular("TestEpRet", with_min_and_max=True)
-        logger.log_tabular("EpLen", average_only=True)
-        logger.log_tabular("TestEpLen", average_only=True)
-        logger.log_tabular("TotalEnvInteracts", t)
-        for key, options in log_keys.items():
-            logger.log_tabular(key, **options)
-        logger.log_tabular("Time", elapsed)
-        logger.dump_tabular()
-
-        # Every epoch ends with a resume point (after dump_tabular, so progress.txt never lags behind it).
-        checkpoint = {name: _snapshot(obj) for name, obj in checkpoint_items.items()}
-        checkpoint.update(epoch=epoch, t=t, num_updates=num_updates, pending=pending, elapsed=elapsed,
-                          replay_buffer=replay_buffer.state_dict(),
-                          test_env_rng=test_env.unwrapped.np_random.bit_generator.state)
-        logger.save_checkpoint(checkpoint, env=env)
+        end_epoch(epoch, epochs, elapsed_before + time.time() - start_time,
+                  dict(t=t, num_updates=num_updates, pending=pending), env=env, test_env=test_env,
+                  logger=logger, get_action=get_action, replay_buffer=replay_buffer,
+                  checkpoint_items=checkpoint_items, log_keys=log_keys, num_test_episodes=num_test_episodes,
+                  max_ep_len=max_ep_len, save_freq=save_freq)

@@ -14,6 +14,7 @@ import math
 import numbers
 
 from spinup_lite.utils.errors import UserError
+from spinup_lite.utils.space_checks import check_spaces  # noqa: F401 - part of this module's interface
 
 # Whole numbers, with the smallest value each may take.
 COUNTS = dict(
@@ -37,7 +38,7 @@ INTERVALS = dict(
 WORDS = dict(algo=("trpo", "npg"), alpha=("auto",))
 
 ON_POLICY = ("vpg", "trpo", "ppo")
-OFF_POLICY = ("ddpg", "td3", "sac")
+OFF_POLICY = ("ddpg", "td3", "sac", "dqn")
 
 
 def _is_whole(value):
@@ -107,24 +108,6 @@ def check_arguments(fn, arguments):
             raise UserError("%s: %s" % (fn.__name__, err))
 
 
-def check_spaces(algo, observation_space, action_space, default_actor_critic=True):
-    """Raise UserError unless the algorithm ``algo`` (e.g. ``'sac'``) can work with these spaces.
-
-    The off-policy algorithms need a symmetric bounded Box of actions; all need flat Box observations and
-    Box or Discrete actions for their default actor-critics (``default_actor_critic=False`` skips what only
-    the default actor-critic of an on-policy algorithm needs).
-    """
-    from spinup_lite.algos.vpg.core import check_spaces as check_default_actor_critic
-
-    if algo in OFF_POLICY:
-        from spinup_lite.algos.off_policy import check_action_space
-
-        check_action_space(action_space, algo)
-        check_default_actor_critic(observation_space, action_space)
-    elif default_actor_critic:
-        check_default_actor_critic(observation_space, action_space)
-
-
 _spaces_of_env = {}
 
 
@@ -144,7 +127,7 @@ def env_spaces(env_id):
 
 
 def is_spinup_algorithm(fn):
-    """True for the six training functions of spinup_lite (not for a function of your own)."""
+    """True for the training functions of spinup_lite (not for a function of your own)."""
     return (getattr(fn, "__name__", None) in ON_POLICY + OFF_POLICY and
             getattr(fn, "__module__", "").startswith("spinup_lite.algos."))
 

@@ -22,6 +22,8 @@ from torch.distributions import Categorical, Independent, Normal
 from gymnasium import spaces
 
 from spinup_lite.utils.errors import UserError
+# The space check lives below the algorithms (the launcher needs it too); ppo/trpo import it from here.
+from spinup_lite.utils.space_checks import check_default_actor_critic as check_spaces
 
 
 def affine(layer, x):
@@ -62,30 +64,6 @@ class MLP(nn.Module):
         for layer in hidden:
             x = activation(affine(layer, x))
         return affine(last, x)
-
-
-def check_spaces(observation_space, action_space):
-    """Raise :class:`UserError` unless the spaces are ones the default actor-critic can handle.
-
-    Observations must be a flat ``Box`` (a vector); actions a ``Box`` (continuous) or a ``Discrete``.
-    """
-    if not isinstance(observation_space, spaces.Box) or len(observation_space.shape) != 1:
-        raise UserError(
-            "the default actor-critic needs a flat Box observation space (a vector), but the environment "
-            "has %s; wrap the environment (e.g. gymnasium.wrappers.FlattenObservation) or pass your own "
-            "actor_critic" % (observation_space,))
-    if isinstance(action_space, spaces.Box):
-        if len(action_space.shape) != 1:
-            raise UserError("the default actor-critic needs a flat Box action space, but the environment has "
-                            "%s; flatten the actions with a wrapper or pass your own actor_critic"
-                            % (action_space,))
-    elif not isinstance(action_space, spaces.Discrete):
-        raise UserError("the default actor-critic supports Box or Discrete action spaces, but the environment "
-                        "has %s; choose another environment or pass your own actor_critic" % (action_space,))
-    elif action_space.start != 0:
-        raise UserError("the default actor-critic numbers discrete actions from 0, but the environment has "
-                        "%s; shift the actions with a gymnasium.ActionWrapper or pass your own actor_critic"
-                        % (action_space,))
 
 
 class Actor(nn.Module):
