@@ -1,20 +1,24 @@
-"""Produce the runs behind the dueling and n-step sections of the DQN page (committed in this folder).
+"""Produce the runs behind three sections of the DQN page (committed in this folder).
 
     python book/data/dqn_variants/make_data.py
 
-Trains ``spinup_lite.dqn`` on CartPole-v1 with the arguments of the page's own run (``PAGE_RUN`` below; the
-page checks that they are still its own), one torch thread, one run after the other:
+Trains ``spinup_lite.dqn`` on CartPole-v1, one torch thread, one run after the other:
 
-* ``n1_s{0,1,2}`` and ``n3_s{0,1,2}``: ``n_step`` = 1 and 3, seeds 0, 1 and 2;
-* ``dueling_s0``: ``dueling=True``, seed 0, with its trained network kept (``pyt_save/``).
+* ``dqn_zoo_s0`` and ``double_zoo_s0``: the RL Zoo's tuned CartPole-v1 settings (``ZOO`` below, mapped to our
+  arguments) at the Zoo's budget of 50000 steps, seed 0, plain DQN and ``double=True``; their networks are
+  kept, for the overestimation section;
+* ``dueling_s0``: the arguments of the page's own run (``PAGE_RUN``; the page checks that they are still its
+  own) with ``dueling=True``, seed 0, network kept;
+* ``n1_s{0,1}`` and ``n3_s{0,1}``: ``PAGE_RUN`` with ``n_step`` = 1 and 3, seeds 0 and 1.
 
-Each folder keeps ``config.json``, ``progress.txt`` and ``env.json``; ``dueling_s0`` also keeps the model. The
-checkpoints (which hold the replay buffer) and the logs are deleted. The time the whole script took is written
-to ``README.md`` beside the runs.
+Each folder keeps ``config.json``, ``progress.txt`` and ``env.json``, and the runs named above keep their
+model (``pyt_save/``). The checkpoints (which hold the replay buffer) and the logs are deleted. The time each
+run took is in its progress.txt (Time) and in ``README.md`` beside the runs. ``python make_data.py NAME ...``
+remakes only the runs named.
 """
 import os
 import shutil
-import time
+import sys
 from pathlib import Path
 
 import gymnasium as gym
@@ -26,8 +30,17 @@ HERE = Path(__file__).resolve().parent
 PAGE_RUN = dict(ac_kwargs=dict(hidden_sizes=(64, 64)), steps_per_epoch=5000, epochs=6, lr=1e-3, batch_size=64,
                 learning_starts=1000, train_every=2, gradient_steps=1, target_update_every=500, eps_end=0.05,
                 eps_decay_steps=10000, num_test_episodes=5, max_ep_len=500, seed=0)
-RUNS = {**{f"n{n}_s{seed}": dict(n_step=n, seed=seed) for n in (1, 3) for seed in (0, 1, 2)},
-        "dueling_s0": dict(dueling=True, seed=0)}
+# rl-baselines3-zoo, hyperparams/dqn.yml, CartPole-v1: n_timesteps 5e4, learning_rate 2.3e-3, batch_size 64,
+# buffer_size 1e5, learning_starts 1000, gamma 0.99, target_update_interval 10, train_freq 256,
+# gradient_steps 128, exploration_fraction 0.16 (of 5e4 steps: 8000), exploration_final_eps 0.04,
+# net_arch [256, 256].
+ZOO = dict(ac_kwargs=dict(hidden_sizes=(256, 256)), steps_per_epoch=5000, epochs=10, lr=2.3e-3, batch_size=64,
+           replay_size=100000, learning_starts=1000, gamma=0.99, target_update_every=10, train_every=256,
+           gradient_steps=128, eps_end=0.04, eps_decay_steps=8000, num_test_episodes=5, max_ep_len=500, seed=0)
+RUNS = {"dqn_zoo_s0": dict(ZOO), "double_zoo_s0": dict(ZOO, double=True),
+        "dueling_s0": dict(PAGE_RUN, dueling=True, seed=0),
+        **{f"n{n}_s{seed}": dict(PAGE_RUN, n_step=n, seed=seed) for seed in (0, 1) for n in (1, 3)}}
+WITH_MODEL = ("dqn_zoo_s0", "double_zoo_s0", "dueling_s0")
 KEEP = {"config.json", "progress.txt", "env.json"}
 KEEP_MODEL = {"pyt_save/model.pt", "pyt_save/model_info.json"}
 
@@ -42,21 +55,26 @@ def prune(run_dir, keep):
             path.rmdir()
 
 
-def main():
+def main(names):
+    """Make the runs ``names`` (all of ``RUNS`` when empty), then write README.md for every run present."""
     torch.set_num_threads(1)
-    start = time.time()
-    for name, changes in RUNS.items():
+    for name in names or RUNS:
         run_dir = HERE / name
         shutil.rmtree(run_dir, ignore_errors=True)
         dqn(lambda: gym.make("CartPole-v1"), logger_kwargs=dict(output_dir=str(run_dir), exp_name=name),
-            **dict(PAGE_RUN, **changes))
-        prune(run_dir, KEEP | (KEEP_MODEL if changes.get("dueling") else set()))
-    minutes = (time.time() - start) / 60
-    (HERE / "README.md").write_text(
-        "# DQN variants on CartPole-v1 (the DQN page's dueling and n-step sections)\n\n"
-        f"Made by `python book/data/dqn_variants/make_data.py` (see its docstring) in {minutes:.0f} minutes, "
-        f"one torch thread, on a shared two-core machine ({os.cpu_count()} CPUs visible).\n")
+            **RUNS[name])
+        prune(run_dir, KEEP | (KEEP_MODEL if name in WITH_MODEL else set()))
+    lines = ["# DQN variants on CartPole-v1 (the DQN page's overestimation, dueling and n-step sections)", "",
+             "Made by `python book/data/dqn_variants/make_data.py [RUN ...]` (see its docstring), one torch thread, "
+             f"on a shared machine ({os.cpu_count()} CPUs visible). Training time of each run (its last Time):", ""]
+    for name in RUNS:
+        progress = HERE / name / "progress.txt"
+        if progress.is_file():
+            rows = progress.read_text().splitlines()
+            seconds = float(rows[-1].split("\t")[rows[0].split("\t").index("Time")])
+            lines.append(f"- `{name}`: {seconds:.0f} s")
+    (HERE / "README.md").write_text("\n".join(lines) + "\n")
 
 
 if __name__ == "__main__":
-    main()
+    main(sys.argv[1:])
