@@ -8,7 +8,8 @@ They run in two places, so that a mistake costs one line and nothing else:
 
 The rules are one table per kind of value, keyed by argument name: an argument means the same thing in every
 algorithm that has it (``epochs`` in PPO and in SAC), and a training function is checked only on the
-arguments it takes. An argument whose default is None (``update_every``) may also be None.
+arguments it takes. An argument whose default is None (``update_every``) may also be None, and so may those of
+``NONE_ALLOWED`` (``max_grad_norm=None`` turns clipping off).
 """
 import math
 import numbers
@@ -22,6 +23,7 @@ COUNTS = dict(
     train_pi_iters=0, train_v_iters=0,        # 0 is allowed: an exercise trains PPO without a value function
     cg_iters=1, backtrack_iters=1, policy_delay=1,
     replay_size=1, batch_size=1, update_every=1, start_steps=0, update_after=0, num_test_episodes=0,
+    learning_starts=0, train_every=1, gradient_steps=1, target_update_every=1, eps_decay_steps=0, n_step=1,
 )
 # Real numbers in an interval: (low, high, whether low itself is allowed, whether high is allowed).
 INTERVALS = dict(
@@ -33,9 +35,12 @@ INTERVALS = dict(
     act_noise=(0.0, math.inf, True, False), target_noise=(0.0, math.inf, True, False),
     noise_clip=(0.0, math.inf, True, False), damping_coeff=(0.0, math.inf, True, False),
     alpha=(0.0, math.inf, True, False),
+    eps_start=(0.0, 1.0, True, True), eps_end=(0.0, 1.0, True, True), max_grad_norm=(0.0, math.inf, False, False),
 )
 # Arguments that take one of a few words instead of (or besides) a number.
-WORDS = dict(algo=("trpo", "npg"), alpha=("auto",))
+WORDS = dict(algo=("trpo", "npg"), alpha=("auto",), loss=("huber", "mse"))
+# Arguments that may be None although their default is not (None switches the feature off).
+NONE_ALLOWED = ("max_grad_norm",)
 
 ON_POLICY = ("vpg", "trpo", "ppo")
 OFF_POLICY = ("ddpg", "td3", "sac", "dqn")
@@ -76,8 +81,9 @@ def check_value(name, value, allow_none=False):
         inside = _is_real(value) and (low < value or (low_in and value == low)) and (
             value < high or (high_in and value == high))
         if not inside:
-            raise UserError("%s must be %s%s, got %r" % (
-                name, _interval_text(low, high, low_in, high_in), " or " + choices if choices else "", value))
+            raise UserError("%s must be %s%s%s, got %r" % (
+                name, _interval_text(low, high, low_in, high_in), " or " + choices if choices else "",
+                " or None" if allow_none else "", value))
     elif words:
         raise UserError("%s must be %s, got %r" % (name, choices, value))
 
@@ -103,7 +109,7 @@ def check_arguments(fn, arguments):
         if name not in parameters:
             continue
         try:
-            check_value(name, value, allow_none=parameters[name].default is None)
+            check_value(name, value, allow_none=parameters[name].default is None or name in NONE_ALLOWED)
         except UserError as err:
             raise UserError("%s: %s" % (fn.__name__, err))
 

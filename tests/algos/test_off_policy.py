@@ -16,6 +16,9 @@ from spinup_lite.utils import logx, parallel
 from spinup_lite.utils.errors import UserError
 from spinup_lite.utils.logx import EpochLogger
 
+# The off-policy algorithms with continuous actions (DQN, the fourth, has its own tests in test_dqn.py).
+ACTOR_CRITIC = ("ddpg", "td3", "sac")
+
 torch.set_num_threads(1)
 
 
@@ -243,7 +246,7 @@ def test_terminated_truncated_and_max_ep_len_are_stored_correctly(tmp_path):
 # Input checks.
 # ----------------------------------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("algo", spinup_lite.OFF_POLICY)
+@pytest.mark.parametrize("algo", ACTOR_CRITIC)
 def test_discrete_action_space_is_a_user_error(algo, tmp_path):
     with pytest.raises(UserError, match=r"continuous \(Box\) action space.*vpg, trpo or ppo") as info:
         getattr(spinup_lite, algo)(lambda: gym.make("CartPole-v1"), logger_kwargs=dict(output_dir=str(tmp_path)))
@@ -256,7 +259,7 @@ def test_asymmetric_action_bounds_are_a_user_error():
         off_policy.check_action_space(space, "SAC")
 
 
-@pytest.mark.parametrize("algo", spinup_lite.OFF_POLICY)
+@pytest.mark.parametrize("algo", ACTOR_CRITIC)
 def test_more_than_one_process_is_a_user_error(algo, monkeypatch, tmp_path):
     monkeypatch.setattr(parallel, "setup_pytorch_for_parallel", lambda: None)
     monkeypatch.setattr(parallel, "num_procs", lambda: 2)
@@ -282,7 +285,7 @@ def test_check_batch_shapes_refuses_a_critic_output_of_shape_batch_by_1():
     assert "\n" not in str(info.value)
 
 
-@pytest.mark.parametrize("algo", spinup_lite.OFF_POLICY)
+@pytest.mark.parametrize("algo", ACTOR_CRITIC)
 def test_a_critic_returning_batch_by_1_is_refused_by_the_losses(algo, tmp_path):
     core = importlib.import_module("spinup_lite.algos.%s.core" % algo)
 
@@ -343,7 +346,7 @@ def pendulum():
     return gym.make("Pendulum-v1")
 
 
-@pytest.mark.parametrize("algo", spinup_lite.OFF_POLICY)
+@pytest.mark.parametrize("algo", ACTOR_CRITIC)
 def test_a_short_run_makes_one_update_per_step_after_update_after(algo, tmp_path):
     # Pendulum's episodes last 200 steps: the only episode end is at step 200, where the 150 steps after
     # update_after=50 give 150 updates; 100 of them come while actions are still random (start_steps=150).
@@ -355,7 +358,7 @@ def test_a_short_run_makes_one_update_per_step_after_update_after(algo, tmp_path
     assert (int(checkpoint["t"]), int(checkpoint["num_updates"])) == (200, 150)
 
 
-@pytest.mark.parametrize("algo", spinup_lite.OFF_POLICY)
+@pytest.mark.parametrize("algo", ACTOR_CRITIC)
 def test_saved_model_loads_with_load_actor_critic(algo, tmp_path):
     run_dir = str(tmp_path / algo)
     ac = getattr(spinup_lite, algo)(pendulum, epochs=1, logger_kwargs=dict(output_dir=run_dir), **SMALL,
@@ -369,7 +372,7 @@ def test_saved_model_loads_with_load_actor_critic(algo, tmp_path):
     assert actions.shape == (5, 1) and np.all(np.abs(actions) <= 2.0)
 
 
-@pytest.mark.parametrize("algo", spinup_lite.OFF_POLICY)
+@pytest.mark.parametrize("algo", ACTOR_CRITIC)
 def test_resume_reproduces_an_uninterrupted_run(algo, tmp_path):
     train = getattr(spinup_lite, algo)
     straight, interrupted = str(tmp_path / "straight"), str(tmp_path / "interrupted")
