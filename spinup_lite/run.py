@@ -20,14 +20,15 @@ import re
 import sys
 
 import spinup_lite
+from spinup_lite.utils.checks import NONE_ALLOWED
 from spinup_lite.utils.errors import UserError
 from spinup_lite.utils.run_lock import check_not_locked
 from spinup_lite.utils.run_utils import ExperimentFailed, ExperimentGrid, call_experiment, read_launch_file
 from spinup_lite.utils.safe_eval import safe_eval
 
 ALGORITHMS = tuple(spinup_lite.ALGOS)
-# Algorithms that can split their work over several processes (--cpu N). The off-policy ones keep one
-# replay buffer and update after every few steps, so they run in a single process.
+# Algorithms that can split their work over several processes (--cpu N). The off-policy ones (ddpg, td3,
+# sac, dqn) keep one replay buffer and update after every few steps, so they run in a single process.
 PARALLEL_ALGORITHMS = ("vpg", "trpo", "ppo")
 # Words an argument accepts in place of a value of its default's type (sac's alpha is a number, or 'auto'
 # to tune it automatically).
@@ -208,6 +209,8 @@ def check_value(flag, value, parameters, named_values=()):
         return value
     if ":" in key or key not in parameters:
         return value
+    if value is None and key in NONE_ALLOWED:
+        return value  # e.g. --max_grad_norm None: no gradient clipping
     default = parameters[key].default
     if default is inspect.Parameter.empty or default is None:
         return value

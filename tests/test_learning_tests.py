@@ -28,6 +28,8 @@ LEARNING_TESTS = [
     ("tests.algos.test_ddpg", "test_ddpg_learns_pendulum", {}),
     ("tests.algos.test_td3", "test_td3_learns_pendulum", {}),
     ("tests.algos.test_sac", "test_sac_learns_pendulum_with_automatic_alpha", {}),
+    ("tests.algos.test_dqn", "test_dqn_learns_cartpole", {}),
+    ("tests.algos.test_dqn", "test_double_dueling_n_step_dqn_learns_cartpole", {}),
     ("tests.examples.test_pg_math", "test_learns_cartpole", {"program": "simple_pg"}),
     ("tests.examples.test_pg_math", "test_learns_cartpole", {"program": "rtg_pg"}),
 ]

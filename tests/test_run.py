@@ -216,13 +216,14 @@ def test_build_grid_errors_name_the_problem(fakes, tokens, words):
         assert word in str(caught.value)
 
 
-@pytest.mark.parametrize("algo", ["ddpg", "td3", "sac"])
-def test_single_process_algorithms_refuse_several_cpus(fakes, algo):
+@pytest.mark.parametrize("algo, env_id", [("ddpg", "Pendulum-v1"), ("td3", "Pendulum-v1"), ("sac", "Pendulum-v1"),
+                                         ("dqn", "CartPole-v1")])
+def test_single_process_algorithms_refuse_several_cpus(fakes, algo, env_id):
     with pytest.raises(UserError) as caught:
-        run.build_grid(algo, ["--env", "Pendulum-v1", "--cpu", "4"])
+        run.build_grid(algo, ["--env", env_id, "--cpu", "4"])
     message = str(caught.value)
     assert algo in message and "vpg, trpo, ppo" in message
-    run.build_grid(algo, ["--env", "Pendulum-v1", "--cpu", "1"])  # one process is fine
+    run.build_grid(algo, ["--env", env_id, "--cpu", "1"])  # one process is fine
 
 
 def test_unknown_algorithm_suggests_the_closest():
@@ -391,7 +392,7 @@ def test_real_algorithm_signatures_are_understood():
     available = [name for name in spinup_lite.ALGOS if run.load_algorithm(name)]
     assert available == list(spinup_lite.ALGOS)
     for name in available:
-        grid, fn, _ = run.build_grid(name, ["--env", "CartPole-v1" if name in run.PARALLEL_ALGORITHMS
+        grid, fn, _ = run.build_grid(name, ["--env", "CartPole-v1" if name in run.PARALLEL_ALGORITHMS + ("dqn",)
                                             else "Pendulum-v1", "--epochs", "1", "--seed", "0", "1",
                                             "--hid", "[8]", "--act", "nn.ReLU"])
         assert fn is getattr(spinup_lite, name)
@@ -425,6 +426,32 @@ def test_real_ppo_run_and_resume_through_the_command_line(tmp_path):
     assert all(len(row) == len(rows[0]) for row in rows)
     epoch_column = rows[0].index("Epoch")
     assert [row[epoch_column] for row in rows[1:]] == ["0", "1"]
+
+
+def test_real_dqn_run_resume_test_policy_and_plot_through_the_command_line(tmp_path, capsys):
+    """dqn from the command line: 1 epoch, then --resume to 2 (a continuation of the same run), the greedy
+    policy with test_policy, and plot."""
+    data = str(tmp_path / "data")
+    common = ["--env", "CartPole-v1", "--exp_name", "q", "--steps_per_epoch", "150", "--learning_starts", "50",
+              "--hid", "[8]", "--num_test_episodes", "1", "--double", "True", "--max_grad_norm", "None",
+              "--data_dir", data]
+    assert run.main(["dqn", "--epochs", "1"] + common) == 0
+    run_dir = osp.join(data, "q", "q_s0")
+    assert not osp.exists(osp.join(run_dir, "run.lock"))
+    with open(osp.join(run_dir, "config.json")) as f:
+        config = json.load(f)
+    assert config["double"] is True and config["max_grad_norm"] is None
+    assert run.main(["--resume", run_dir, "--epochs", "2"]) == 0
+    with open(osp.join(run_dir, "progress.txt")) as f:
+        rows = [line.rstrip("\n").split("\t") for line in f]
+    assert [row[rows[0].index("Epoch")] for row in rows[1:]] == ["1", "2"]
+    assert [row[rows[0].index("TotalEnvInteracts")] for row in rows[1:]] == ["150", "300"]
+    capsys.readouterr()
+    assert run.main(["test_policy", run_dir, "-n", "2", "--norender", "--seed", "0"]) == 0
+    assert capsys.readouterr().out.count("EpRet") >= 2
+    figure = str(tmp_path / "curve.png")
+    assert run.main(["plot", run_dir, "--save", figure]) == 0
+    assert osp.getsize(figure) > 0
 
 
 def test_two_process_ppo_run_resumes_with_both_processes(tmp_path):
@@ -664,6 +691,10 @@ def _error_line(capfd):
     (["sac", "--env", "Pendulum-v1", "--gamma", "1.5"], "sac: gamma must be a number >= 0 and <= 1"),
     (["sac", "--env", "CartPole-v1"], "sac needs a continuous (Box) action space"),
     (["ddpg", "--env", "CartPole-v1", "--seed", "0", "1"], "ddpg needs a continuous (Box) action space"),
+    (["dqn", "--env", "Pendulum-v1"], "dqn needs a discrete (Discrete) action space but the environment's is Box"),
+    (["dqn", "--env", "CartPole-v1", "--loss", "l2"], "dqn: loss must be 'huber' or 'mse', got 'l2'"),
+    (["dqn", "--env", "CartPole-v1", "--n_step", "0"], "dqn: n_step must be a whole number >= 1, got 0"),
+    (["dqn", "--env", "CartPole-v1", "--eps_end", "0.01", "2"], "dqn: eps_end must be a number >= 0 and <= 1"),
 ])
 def test_argument_and_space_errors_come_before_the_folder_and_the_banner(tmp_path, capfd, argv, words):
     data = tmp_path / "data"

@@ -1,4 +1,5 @@
-"""What DDPG, TD3 and SAC share: the replay buffer and the interaction / update / test loop.
+"""What DDPG, TD3 and SAC share: the replay buffer and the interaction / update / test loop (DQN shares the
+buffer, the set-up and the epoch end, and has its own loop in ``dqn.py``).
 
 The three algorithms differ only in their networks, their losses and how one gradient update works. Everything
 else is the same and lives here, so that ``ddpg.py``, ``td3.py`` and ``sac.py`` read like their pseudocode:
@@ -6,8 +7,10 @@ else is the same and lives here, so that ``ddpg.py``, ``td3.py`` and ``sac.py`` 
 * :class:`ReplayBuffer` stores transitions ``(s, a, r, s', d)`` in preallocated float32 arrays and samples
   random minibatches from them.
 * :func:`make_envs` builds and seeds the training and test environments and checks the action space.
-* :func:`train_loop` runs the environment, decides *when* to update (:func:`updates_due`), tests the
-  deterministic policy after every epoch, logs, saves the model and writes resume checkpoints.
+* :func:`train_loop` runs the environment and decides *when* to update (:func:`updates_due`);
+  :func:`load_resume_point` starts a run or restores its checkpoint, and :func:`end_epoch` tests the
+  deterministic policy after every epoch, logs, saves the model and writes the resume checkpoint. DQN's
+  loop calls these two as well; its schedule (epsilon by step, a target copy every few steps) is its own.
 
 Update schedule (the same for all three algorithms; Spinning Up's PyTorch convention for the warm-up):
 

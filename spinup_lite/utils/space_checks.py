@@ -10,7 +10,6 @@ from gymnasium import spaces
 
 from spinup_lite.utils.errors import UserError
 
-ON_POLICY = ("vpg", "trpo", "ppo")
 CONTINUOUS_OFF_POLICY = ("ddpg", "td3", "sac")     # actors squash to symmetric Box bounds
 DISCRETE_OFF_POLICY = ("dqn",)                    # one Q-value per discrete action
 

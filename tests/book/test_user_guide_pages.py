@@ -141,8 +141,10 @@ def tiny_run_columns(algo: str, tmp_path: Path, **extra) -> list[str]:
     import spinup_lite
 
     on_policy = algo in spinup_lite.ON_POLICY
-    env_id = "CartPole-v1" if on_policy else "Pendulum-v1"
-    if on_policy:
+    env_id = "CartPole-v1" if on_policy or algo == "dqn" else "Pendulum-v1"
+    if algo == "dqn":
+        kwargs = dict(steps_per_epoch=60, learning_starts=30, batch_size=16, num_test_episodes=1, max_ep_len=30)
+    elif on_policy:
         kwargs = dict(steps_per_epoch=100, train_v_iters=2)
         if algo == "ppo":
             kwargs["train_pi_iters"] = 2

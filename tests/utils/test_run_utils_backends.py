@@ -244,3 +244,32 @@ def test_ray_backend_on_a_local_instance(tmp_path, capfd):
     # Two CPUs and one CPU per task: both ran at once.
     assert first["start"] < second["end"] and second["start"] < first["end"]
     assert capfd.readouterr().out.count("finished in") == 4
+
+
+# ----------------------------------------------------------------------------------------------------------
+# DQN through both parallel backends
+# ----------------------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("backend", ["local", "ray"])
+def test_dqn_grid_runs_in_worker_processes_and_on_ray(tmp_path, backend):
+    from spinup_lite import dqn
+
+    if backend == "ray":
+        pytest.importorskip("ray", reason="ray is an optional extra (pip install \"spinup_lite[ray]\")")
+    grid = ExperimentGrid("dqn" + backend)
+    grid.add("env_name", "CartPole-v1")
+    grid.add("seed", [0, 1])
+    grid.add("epochs", 1)
+    grid.add("steps_per_epoch", 120)
+    grid.add("learning_starts", 40)
+    grid.add("num_test_episodes", 1)
+    grid.add("ac_kwargs:hidden_sizes", (8,))
+    options = dict(num_workers=2) if backend == "local" else dict(backend="ray")
+    outcomes = grid.run(dqn, data_dir=str(tmp_path), **options)
+    run_dirs = [str(tmp_path / ("dqn" + backend) / ("dqn%s_s%d" % (backend, seed))) for seed in (0, 1)]
+    assert sorted(outcomes["finished"]) == run_dirs
+    for run_dir in run_dirs:
+        with open(osp.join(run_dir, "progress.txt")) as f:
+            header, row = [line.rstrip("\n").split("\t") for line in f]
+        assert row[header.index("TotalEnvInteracts")] == "120" and row[header.index("LossQ")] != "nan"
+        assert run_state(run_dir, 1) == "done"
