@@ -272,4 +272,4 @@ def test_dqn_grid_runs_in_worker_processes_and_on_ray(tmp_path, backend):
         with open(osp.join(run_dir, "progress.txt")) as f:
             header, row = [line.rstrip("\n").split("\t") for line in f]
         assert row[header.index("TotalEnvInteracts")] == "120" and row[header.index("LossQ")] != "nan"
-        assert run_state(run_dir, 1) == "done"
+        assert run_state(run_dir, 1)[0] == "done"
