@@ -99,6 +99,13 @@ def test_space_checks():
     with pytest.raises(UserError, match="flat Box observation space"):
         checks.check_spaces("vpg", image, discrete)
     checks.check_spaces("vpg", image, discrete, default_actor_critic=False)  # your own network may cope
+    checks.check_spaces("dqn", box, discrete)
+    with pytest.raises(UserError, match=r"^dqn needs a discrete \(Discrete\) action space but the environment's is Box"):
+        checks.check_spaces("dqn", box, box)
+    with pytest.raises(UserError, match="^dqn numbers discrete actions from 0"):
+        checks.check_spaces("dqn", box, gym.spaces.Discrete(3, start=1))
+    with pytest.raises(UserError, match="^dqn needs observations that are flat vectors"):
+        checks.check_spaces("dqn", image, discrete)
 
 
 def test_only_spinup_lite_algorithms_are_checked_by_the_launcher():
