@@ -25,6 +25,14 @@ The three options, each one argument (Hessel et al. 2018 combine them, with thre
   truncated by a time limit or ``max_ep_len`` (bootstrap from the last state, as our other off-policy
   algorithms do). :class:`NStepReplayBuffer` builds these transitions.
 
+Where the schedule differs from Stable-Baselines3's DQN: epsilon follows its linear schedule from the first
+step (SB3 acts uniformly at random until ``learning_starts``, with epsilon = 1 there being nearly the same),
+and ``eps_decay_steps`` is a number of steps rather than a fraction of the run, so that resuming a run for
+more epochs does not change the schedule of the steps already taken.
+
+The loop's steps carry comments that the DQN page's listings start at (``# Act epsilon-greedily``, ``# Store
+the step``, ``# Every train_every steps``, ``# Every target_update_every steps``); keep them when editing.
+
 The buffer's arrays, the test episodes, logging, saving and resuming are shared with DDPG, TD3 and SAC
 (:mod:`spinup_lite.algos.off_policy`); the interaction loop is DQN's own, at the end of :func:`dqn`,
 because its schedule (epsilon by step, ``train_every``, a target copy every ``target_update_every`` steps)
