@@ -238,7 +238,8 @@ def dqn(env_fn, q_network=core.MLPQFunction, ac_kwargs=dict(), seed=0, steps_per
 
     Each epoch logs Epoch, EpRet, TestEpRet (with min and max), EpLen, TestEpLen, TotalEnvInteracts, QVals
     (with min and max), LossQ, Epsilon (at the epoch's last step) and Time. A checkpoint with the replay
-    buffer is written after every epoch; ``--resume`` continues from it exactly.
+    buffer is written after every epoch (see :func:`spinup_lite.algos.off_policy.train_loop` for what
+    resuming restores: with episodes that end at epoch boundaries, a resumed run is the uninterrupted one).
     """
     checks.check_arguments(dqn, locals())  # bad values fail here, before anything is made
     off_policy.require_single_process("DQN")
