@@ -109,6 +109,23 @@ def test_act_is_greedy_without_epsilon_and_uniform_with_epsilon_one():
     assert counts.min() > 900, counts
 
 
+def test_clip_grad_norm_gives_torchs_numbers_exactly():
+    torch.manual_seed(0)
+    nets = [torch.nn.Sequential(torch.nn.Linear(3, 8), torch.nn.ReLU(), torch.nn.Linear(8, 2)) for _ in range(2)]
+    nets[1].load_state_dict(nets[0].state_dict())
+    x = torch.randn(16, 3) * 10
+    for net in nets:
+        (net(x) ** 2).sum().backward()
+    norm = torch.nn.utils.clip_grad_norm_(nets[0].parameters(), 1.0, foreach=True)
+    assert norm > 1.0, "the example must need clipping"
+    dqn.clip_grad_norm(list(nets[1].parameters()), 1.0)
+    for p, q in zip(nets[0].parameters(), nets[1].parameters()):
+        assert torch.equal(p.grad, q.grad)
+    before = [p.grad.clone() for p in nets[1].parameters()]
+    dqn.clip_grad_norm(list(nets[1].parameters()), 100.0)       # below the limit: unchanged
+    assert all(torch.equal(a, p.grad) for a, p in zip(before, nets[1].parameters()))
+
+
 def test_linear_epsilon_schedule():
     values = [dqn.linear_epsilon(t, 1.0, 0.1, 100) for t in (0, 50, 100, 1000)]
     assert values == pytest.approx([1.0, 0.55, 0.1, 0.1])

@@ -128,6 +128,20 @@ class NStepReplayBuffer(off_policy.ReplayBuffer):
         return super().sample_batch(batch_size)
 
 
+def clip_grad_norm(params, max_norm):
+    """Scale the gradients of ``params`` down so that their global L2 norm is at most ``max_norm``.
+
+    The same operations, so the same numbers, as ``torch.nn.utils.clip_grad_norm_(params, max_norm,
+    foreach=True)`` for parameters on one device: ``g <- g * min(max_norm / (||g|| + 1e-6), 1)``. Why not
+    that function: it first groups the tensors by device and dtype in Python on every call, which cost about
+    as much as the backward pass of DQN's small networks (profiled on CartPole); here it is three calls.
+    """
+    grads = [p.grad for p in params]
+    with torch.no_grad():
+        total_norm = torch.linalg.vector_norm(torch.stack(torch._foreach_norm(grads)))
+        torch._foreach_mul_(grads, torch.clamp(max_norm / (total_norm + 1e-6), max=1.0))
+
+
 def linear_epsilon(t, eps_start, eps_end, eps_decay_steps):
     """Exploration rate after ``t`` environment steps: from ``eps_start`` to ``eps_end`` in a straight line
     over ``eps_decay_steps`` steps, then constant (``eps_decay_steps=0`` starts at ``eps_end``)."""
@@ -275,7 +289,7 @@ def dqn(env_fn, q_network=core.MLPQFunction, ac_kwargs=dict(), seed=0, steps_per
         loss_q, info = compute_loss_q(q_net, q_targ, data, gamma, double=double, loss=loss)
         loss_q.backward()
         if max_grad_norm is not None:
-            torch.nn.utils.clip_grad_norm_(q_params, max_grad_norm, foreach=True)
+            clip_grad_norm(q_params, max_grad_norm)
         q_optimizer.step()
         if polyak is not None:
             off_policy.polyak_update(q_params, q_targ_params, polyak)
