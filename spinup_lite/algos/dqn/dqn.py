@@ -285,7 +285,8 @@ def dqn(env_fn, q_network=core.MLPQFunction, ac_kwargs=dict(), seed=0, steps_per
 
     def update(data):
         """One gradient step on the loss of a minibatch (then Polyak averaging, if chosen)."""
-        q_optimizer.zero_grad()
+        for p in q_params:      # what q_optimizer.zero_grad() does, without its profiler bookkeeping
+            p.grad = None
         loss_q, info = compute_loss_q(q_net, q_targ, data, gamma, double=double, loss=loss)
         loss_q.backward()
         if max_grad_norm is not None:
