@@ -86,6 +86,9 @@ sphinx:
     # The theme's own interface text (search box, buttons, "Contents", previous/next) in Chinese on the
     # pages under book/zh/; the project's one `language` stays English.
     zh_interface: book/_ext
+    # A Chinese page whose English twin's prose changed since its translation: a warning (an error under
+    # -W) naming `python scripts/book/drift.py --renew PAGE`; with SPINUP_LITE_DRAFT=1 a note on the page.
+    translation_drift: book/_ext
   config:
     # {footcite} makes footnote references that myst-parser does not see defined in the Markdown; it would
     # warn on every citation (undefined keys are still reported, by sphinxcontrib-bibtex). Without the
