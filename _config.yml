@@ -89,6 +89,9 @@ sphinx:
     # A Chinese page whose English twin's prose changed since its translation: a warning (an error under
     # -W) naming `python scripts/book/drift.py --renew PAGE`; with SPINUP_LITE_DRAFT=1 a note on the page.
     translation_drift: book/_ext
+    # book/terminology.md as a glossary: the first use of a term on a page shows, on hover, the term in the
+    # other language and its one-line definition.
+    glossary: book/_ext
   config:
     # {footcite} makes footnote references that myst-parser does not see defined in the Markdown; it would
     # warn on every citation (undefined keys are still reported, by sphinxcontrib-bibtex). Without the

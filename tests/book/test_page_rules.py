@@ -27,6 +27,7 @@ from __future__ import annotations
 import ast
 import io
 import re
+import sys
 import tokenize
 import unicodedata
 from pathlib import Path
@@ -34,6 +35,9 @@ from pathlib import Path
 import pytest
 
 from myst_pages import CJK, PARSER, REPO_ROOT, code_cells, directive_body, directive_name, prose
+
+sys.path.insert(0, str(REPO_ROOT / "book" / "_ext"))
+import glossary  # noqa: E402  (the Sphinx extension that reads terminology.md for the tooltips)
 
 BOOK = REPO_ROOT / "book"
 EN_PAGES = sorted((BOOK / "en").glob("*.md"))
@@ -242,15 +246,8 @@ def test_chapter_link_check():
 
 
 def terminology_rows() -> list[tuple[str, str, str, str]]:
-    """(English, 中文, symbol, note) of every row of book/terminology.md's tables."""
-    rows = []
-    for line in read(TERMINOLOGY).split("\n"):
-        if not line.startswith("|") or re.match(r"^\|\s*-", line) or line.startswith("| English"):
-            continue
-        cells = [cell.strip() for cell in line.strip().strip("|").split("|")]
-        if len(cells) >= 4:
-            rows.append((cells[0], cells[1], cells[2], " | ".join(cells[3:])))
-    return rows
+    """(English, 中文, symbol, note) of every row of book/terminology.md's tables, read as the glossary reads them."""
+    return [(row.english, row.chinese, row.symbol, row.note) for row in glossary.terminology_rows(read(TERMINOLOGY))]
 
 
 # In a note: 不用“X”, 不写“X”, 不混用“X”, 不与“X”混用, each possibly with several quoted forms (“X”“Y”、“Z”).
