@@ -71,6 +71,8 @@ def warn_about_missing_twins(app: Sphinx, env) -> None:
                 docname,
                 twin,
                 location=docname,
+                type="twin_links",
+                subtype="missing",  # the one-language PDF and EPUB builds suppress it (scripts/book/export.py)
             )
 
 
