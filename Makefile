@@ -7,6 +7,8 @@
 #   make lab             open the chapters as notebooks in JupyterLab (notebooks/en, notebooks/zh)
 #   make notebooks       regenerate notebooks/en/*.ipynb and notebooks/zh/*.ipynb from book/ (no outputs)
 #   make browser-check   open the built site in headless Chromium and check it (run `make book` first)
+#   make pdf             the course as PDF, one file per language: _build/export/spinup-lite-{en,zh}.pdf
+#   make epub            the course as EPUB, one file per language: _build/export/spinup-lite-{en,zh}.epub
 #
 # The cells run once per language (nbval under pytest: scripts/book/nbval_cache.py keeps their outputs in the
 # build's jupyter-cache), and again only
@@ -21,7 +23,7 @@ PYTHON ?= python3
 # starts: `setup` creates it).
 export PATH := $(abspath $(VENV))/bin:$(PATH)
 
-.PHONY: setup test book lab notebooks browser-check book-clean
+.PHONY: setup test book lab notebooks browser-check book-clean pdf epub
 
 setup: $(VENV)/.setup-done
 
@@ -49,6 +51,14 @@ notebooks:
 
 browser-check:
 	python scripts/book/browser_check.py
+
+# Offline copies (no TeX needed: the PDF is the one-page HTML book printed by the browser check's Chromium).
+# When the site has been built, the files are also copied to _build/html/downloads/, which the landing page links.
+pdf: setup
+	scripts/book/export.sh pdf
+
+epub: setup
+	scripts/book/export.sh epub
 
 # Remove the built site and the pages' kept training runs (MathJax in book/_vendor/ is kept).
 book-clean:

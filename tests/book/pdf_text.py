@@ -16,7 +16,7 @@ import unicodedata
 import zlib
 from pathlib import Path
 
-OBJECT = re.compile(rb"(\d+) 0 obj(.*?)endobj", re.S)
+OBJECT_START = re.compile(rb"(?:^|[\r\n])(\d+) 0 obj")
 REFERENCE = rb"(\d+) 0 R"
 
 
@@ -33,19 +33,42 @@ def pdf_text(path: Path) -> str:
     return ChromiumPdf(path.read_bytes()).text()
 
 
+# The content-stream tokens that matter for text, in the order Chromium writes them. ActualText is how Skia
+# gives the text of a glyph whose ToUnicode entry is ambiguous (用 and the radical ⽤ share a glyph).
+TEXT_TOKENS = re.compile(
+    rb"/Span\s*<<\s*/ActualText\s*<(?P<actual>[0-9a-fA-F]*)>\s*>>\s*BDC"
+    rb"|(?P<emc>\bEMC\b)"
+    rb"|/(?P<font>[\w.+-]+)\s+[\d.]+\s+Tf"
+    rb"|<(?P<glyphs>[0-9a-fA-F]*)>"
+    rb"|(?P<move>\bT\*|\bET\b|\bTD\b|')"
+)
+
+
 class ChromiumPdf:
     def __init__(self, data: bytes) -> None:
-        self.objects = {int(number): body for number, body in OBJECT.findall(data)}
+        self.data = data
+        self.starts = {int(match.group(1)): match.end() for match in OBJECT_START.finditer(data)}
+        self.objects = {number: self.head(start) for number, start in self.starts.items()}
+
+    def head(self, start: int) -> bytes:
+        """An object's dictionary (or value): up to its stream's data, or to ``endobj``."""
+        ends = [index for index in (self.data.find(b"stream", start), self.data.find(b"endobj", start)) if index >= 0]
+        return self.data[start:min(ends)] if ends else self.data[start:]
 
     def stream(self, number: int) -> bytes:
-        body = self.objects[number]
-        start = body.find(b"stream")
-        if start < 0:
+        """An object's stream data, inflated when the stream says /FlateDecode; its /Length says where it ends."""
+        head, start = self.objects[number], self.starts[number]
+        begin = start + len(head)
+        if not self.data.startswith(b"stream", begin):
             return b""
-        start += len(b"stream")
-        start += 2 if body[start:start + 2] == b"\r\n" else 1
-        raw = body[start:body.rfind(b"endstream")].rstrip(b"\r\n")
-        return zlib.decompress(raw) if b"/FlateDecode" in body[:start] else raw
+        begin += len(b"stream")
+        begin += 2 if self.data[begin:begin + 2] == b"\r\n" else 1
+        length = re.search(rb"/Length\s+(?:" + REFERENCE + rb"|(\d+))", head)
+        if length is None:
+            return b""
+        size = int(length.group(2)) if length.group(2) else int(self.objects[int(length.group(1))].strip())
+        raw = self.data[begin:begin + size]
+        return zlib.decompress(raw) if b"/FlateDecode" in head else raw
 
     def dictionary(self, body: bytes, key: bytes) -> bytes:
         """The value of ``/key`` in a dictionary: a nested << >> dictionary, or the object a reference names."""
@@ -105,15 +128,22 @@ class ChromiumPdf:
         numbers = [int(n) for n in re.findall(REFERENCE, contents.group(1))] if contents else []
         pieces: list[str] = []
         mapping, width = {}, 1
+        actual_text = None  # inside a /Span with /ActualText: its text stands for the glyphs drawn there
         for number in numbers:
             stream = self.stream(number)
-            for token in re.finditer(rb"/([\w.+-]+)\s+[\d.]+\s+Tf|<([0-9a-fA-F]*)>|(T\*|ET|Td|TD|')", stream):
-                if token.group(1) is not None:
-                    mapping, width = fonts.get(token.group(1), ({}, 1))
-                elif token.group(2) is not None:
-                    codes = bytes.fromhex(token.group(2).decode())
+            for token in TEXT_TOKENS.finditer(stream):
+                kind = token.lastgroup
+                if kind == "actual":
+                    actual_text = bytes.fromhex(token.group("actual").decode()).decode("utf-16", errors="replace")
+                    pieces.append(actual_text)
+                elif kind == "emc":
+                    actual_text = None
+                elif kind == "font":
+                    mapping, width = fonts.get(token.group("font"), ({}, 1))
+                elif kind == "glyphs" and actual_text is None:
+                    codes = bytes.fromhex(token.group("glyphs").decode())
                     pieces.append("".join(mapping.get(codes[i:i + width], "") for i in range(0, len(codes), width)))
-                else:
+                elif kind == "move":
                     pieces.append(" ")
         return "".join(pieces)
 

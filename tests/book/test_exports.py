@@ -1,0 +1,125 @@
+"""The offline PDF and EPUB files (scripts/book/export.py; `make pdf`, `make epub`).
+
+A small book of two chapters (notation: maths, no code; rl_intro2: a code cell with a printed table) is
+exported here: the Chinese PDF and both EPUBs (the English PDF goes through the same code with the other
+language's table of contents). Each file is opened (the PDF's text through pdftotext or tests/book/pdf_text.py,
+the EPUB as the zip it is) and must hold a chapter title, an equation's text, Chinese sentences of the page
+where the language is Chinese, and the cell's printed output. The PDF's Chinese must be set in the site's CJK
+font. Files of the whole course that `make pdf` / `make epub` left in _build/export are checked the same way.
+"""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+import unicodedata
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from myst_pages import CJK, REPO_ROOT, prose
+from pdf_text import pdf_text, squeeze
+
+EXPORT = REPO_ROOT / "scripts" / "book" / "export.py"
+CHAPTERS = ["notation", "rl_intro2"]
+CJK_FONT = b"NotoSansCJKsc"  # the font the site's pages and plots use (Debian's fonts-noto-cjk)
+# Chromium's ToUnicode maps some glyphs to the CJK radicals' code points; NFKC maps most of them back, these
+# it leaves alone.
+RADICALS = str.maketrans("⻚⻅⻓⻔⻢⻛⻜⻥⻋⻉⻆⻄⻝⻦⻩⻬⻮⻰⻳", "页见长门马风飞鱼车贝角西食鸟黄齐齿龙龟")
+
+
+def title(language: str, name: str) -> str:
+    for line in (REPO_ROOT / "book" / language / f"{name}.md").read_text(encoding="utf-8").splitlines():
+        if line.startswith("# "):
+            return line[2:].strip()
+    raise AssertionError(f"book/{language}/{name}.md has no title")
+
+
+def chinese_clauses(name: str) -> list[str]:
+    """The clauses of the Chinese page's prose that are Chinese characters only, 8 or more of them."""
+    clauses = []
+    for piece in prose((REPO_ROOT / "book" / "zh" / f"{name}.md").read_text(encoding="utf-8")):
+        for child, _ in piece.children():
+            if child.type == "text":
+                clauses += [c for c in re.split(r"[^\u4e00-\u9fff]+", child.content) if len(c) >= 8]
+    return clauses
+
+
+def normal(text: str) -> str:
+    return squeeze(unicodedata.normalize("NFKC", text)).translate(RADICALS)
+
+
+def check_contents(text: str, language: str, where: str) -> None:
+    """What every exported file must show: titles, maths, Chinese prose (zh), the executed cell's output."""
+    text = normal(text)
+    for name in CHAPTERS:
+        assert normal(title(language, name)) in text, f"{where}: no chapter title {title(language, name)!r}"
+    assert "τ=(s0,a0,s1,a1" in text or r"\tau=(s_0,a_0,s_1,a_1" in text, f"{where}: no trajectory equation of notation"
+    output_label = {"en": "planningwiththemodel", "zh": "用模型做规划"}[language]
+    assert output_label in text, f"{where}: the printed table of rl_intro2's code cell is missing"
+    if language == "zh":
+        clauses = chinese_clauses("notation")
+        found = [clause for clause in clauses if clause in text]
+        assert len(clauses) >= 5 and len(found) >= 0.8 * len(clauses), (
+            f"{where}: only {len(found)} of the {len(clauses)} Chinese clauses of notation found, e.g. missing "
+            f"{[c for c in clauses if c not in found][:3]}")
+
+
+def epub_text(path: Path) -> str:
+    with zipfile.ZipFile(path) as book:
+        assert book.read("mimetype") == b"application/epub+zip"
+        names = [name for name in book.namelist() if name.endswith((".xhtml", ".html"))]
+        html = " ".join(book.read(name).decode("utf-8") for name in names)
+    return re.sub(r"<[^>]+>", " ", html).replace("&amp;", "&")
+
+
+@pytest.fixture(scope="module")
+def small_book(tmp_path_factory):
+    out = tmp_path_factory.mktemp("export")
+    for language, formats in (("zh", ["pdf", "epub"]), ("en", ["epub"])):
+        result = subprocess.run([sys.executable, str(EXPORT), *formats, "--language", language,
+                                 "--chapters", *CHAPTERS, "--out", str(out)],
+                                cwd=REPO_ROOT, capture_output=True, text=True, timeout=900)
+        assert result.returncode == 0, result.stdout + result.stderr
+    return out
+
+
+def test_chinese_pdf_of_a_small_book(small_book):
+    path = small_book / "spinup-lite-zh.pdf"
+    assert path.read_bytes().startswith(b"%PDF")
+    check_contents(pdf_text(path), "zh", path.name)
+    assert CJK_FONT in path.read_bytes(), "the Chinese text is not set in Noto Sans CJK SC"
+
+
+@pytest.mark.parametrize("language", ["en", "zh"])
+def test_epub_of_a_small_book(small_book, language):
+    path = small_book / f"spinup-lite-{language}.epub"
+    check_contents(epub_text(path), language, path.name)
+    with zipfile.ZipFile(path) as book:
+        opf = next(book.read(name).decode() for name in book.namelist() if name.endswith(".opf"))
+    assert f"<dc:language>{'zh-CN' if language == 'zh' else 'en'}</dc:language>" in opf
+
+
+def test_an_unknown_chapter_is_refused_in_one_line():
+    result = subprocess.run([sys.executable, str(EXPORT), "pdf", "--chapters", "no_such_page"],
+                            cwd=REPO_ROOT, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2 and result.stderr.count("\n") == 1 and "no_such_page" in result.stderr
+
+
+BUILT = sorted((REPO_ROOT / "_build" / "export").glob("spinup-lite-*.*"))
+
+
+@pytest.mark.parametrize("path", BUILT, ids=lambda path: path.name)
+def test_the_whole_course_files_that_make_built(path):
+    """`make pdf` / `make epub` files: every chapter title of the language, maths, Chinese in the zh files."""
+    language = path.stem.rsplit("-", 1)[-1]
+    text = normal(pdf_text(path) if path.suffix == ".pdf" else epub_text(path))
+    missing = [name for name in sorted(p.stem for p in (REPO_ROOT / "book" / language).glob("*.md"))
+               if normal(title(language, name)) not in text]
+    assert not missing, f"{path.name} lacks the chapters {missing}"
+    if language == "zh":
+        assert CJK.search(text)
+        if path.suffix == ".pdf":
+            assert CJK_FONT in path.read_bytes()
