@@ -48,6 +48,9 @@ def paired_notebook_path(chapter: Path) -> Path:
 def chapter_as_notebook(chapter: Path) -> nbformat.NotebookNode:
     """Read a chapter with jupytext and return it as a notebook without outputs and with stable cell ids."""
     notebook = jupytext.read(chapter)
+    # The translation-drift record of a Chinese chapter (book/_ext/translation_drift.py) is for the book's
+    # maintainers, and renewing it must not rewrite 27 notebooks.
+    notebook.metadata.pop("en_prose_sha256", None)
     for index, cell in enumerate(notebook.cells):
         digest = hashlib.sha1(f"{cell.cell_type}\n{cell.source}".encode("utf-8")).hexdigest()[:8]
         cell.id = f"c{index:02d}-{digest}"
