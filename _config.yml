@@ -92,6 +92,9 @@ sphinx:
     # book/terminology.md as a glossary: the first use of a term on a page shows, on hover, the term in the
     # other language and its one-line definition.
     glossary: book/_ext
+    # The search finds Chinese words too (each run of Chinese characters indexed as overlapping pairs);
+    # registered as the "zh" search language, which html_search_language below selects.
+    bilingual_search: book/_ext
   config:
     # {footcite} makes footnote references that myst-parser does not see defined in the Markdown; it would
     # warn on every citation (undefined keys are still reported, by sphinxcontrib-bibtex). Without the
@@ -106,6 +109,8 @@ sphinx:
     # Markdown that a cell displays (the benchmark page's tables) is parsed as MyST, which has tables;
     # myst-nb's default, CommonMark, has none.
     nb_render_markdown_format: myst
+    # book/_ext/bilingual_search.py: English and Chinese in one index (the interface language stays English).
+    html_search_language: zh
     # Serve MathJax 3 from the build itself (copied from the npm package by scripts/book/fetch_mathjax.sh):
     # the default CDN cannot be reached in CI. Relative to _static/.
     mathjax_path: mathjax/tex-chtml.js

@@ -20,6 +20,10 @@ Run after `make book`:  python scripts/book/browser_check.py  (or `make browser-
      download, full-screen, colour-mode and copy tooltips) is Chinese on a Chinese page and unchanged English
      on an English one;
    - clicking the language link lands on the twin page, in the other language.
+   On one chapter per language (GLOSSARY_PAGE) it also checks that the first glossary term shows its
+   tooltip on focus (the other language's term: Chinese on the English page, English on the Chinese one),
+   that the dark colour mode turns the page and the tooltip dark, and that the search page finds this
+   language's chapters for a query in this language (a Chinese query too: book/_ext/bilingual_search.py).
    At least one page per language must have rendered math and a plot, so the check cannot pass vacuously.
    The two languages are checked at the same time, in two Chromium sessions.
 
@@ -40,6 +44,7 @@ import sys
 import tempfile
 import time
 import urllib.error
+import urllib.parse
 import urllib.request
 from concurrent.futures import ThreadPoolExecutor
 from html.parser import HTMLParser
@@ -389,6 +394,95 @@ def check_twin_link(driver: WebDriver, base_url: str, language: str, name: str, 
         raise CheckFailed(f"the language link on {page} led to a page with lang={lang!r}")
 
 
+# One chapter per language gets the glossary, colour-mode and search checks; the search queries are words
+# that chapter uses in its language.
+GLOSSARY_PAGE = "rl_intro1"
+SEARCH_QUERIES = {"en": "policy gradient", "zh": "策略梯度"}
+
+TOOLTIP_SCRIPT = """
+const term = document.querySelector('article .glossary-term');
+if (!term) return null;
+term.focus();
+const box = getComputedStyle(term, '::after');
+return {gloss: term.dataset.gloss, content: box.content, display: box.display, background: box.backgroundColor,
+        terms: document.querySelectorAll('article .glossary-term').length};
+"""
+
+COLOURS_SCRIPT = """
+const rgb = (css) => (css.match(/[\\d.]+/g) || [0, 0, 0]).slice(0, 3).map(Number);
+const luminance = ([r, g, b]) => (0.2126 * r + 0.7152 * g + 0.0722 * b) / 255;
+const term = document.querySelector('article .glossary-term');
+if (term) term.focus();
+return {theme: document.documentElement.dataset.theme,
+        background: luminance(rgb(getComputedStyle(document.body).backgroundColor)),
+        text: luminance(rgb(getComputedStyle(document.querySelector('article p') || document.body).color)),
+        tooltip: term ? luminance(rgb(getComputedStyle(term, '::after').backgroundColor)) : null};
+"""
+
+
+def check_glossary_tooltip(driver: WebDriver, language: str, name: str) -> str:
+    """On the page the browser shows: the first glossary term's tooltip appears on focus, in the other language."""
+    page = f"book/{language}/{name}.html"
+    state = driver.run(TOOLTIP_SCRIPT)
+    if state is None:
+        raise CheckFailed(f"{page}: no glossary term (book/_ext/glossary.py marks the first use of each term)")
+    if state["display"] == "none" or state["content"] in ("none", "normal", '""'):
+        raise CheckFailed(f"{page}: the glossary tooltip does not show on focus (::after is {state['content']!r})")
+    if json.loads(state["content"]) != state["gloss"]:
+        raise CheckFailed(f"{page}: the tooltip shows {state['content']!r}, not the term's gloss {state['gloss']!r}")
+    has_chinese = any("\u4e00" <= char <= "\u9fff" for char in state["gloss"])
+    has_latin = any("a" <= char.lower() <= "z" for char in state["gloss"])
+    if (language == "en" and not has_chinese) or (language == "zh" and not has_latin):
+        raise CheckFailed(f"{page}: the tooltip {state['gloss']!r} does not give the term in the other language")
+    return f"{state['terms']} glossary terms, tooltip {state['gloss']!r}"
+
+
+def set_colour_mode(driver: WebDriver, mode: str, page: str) -> None:
+    """Click the theme's colour-mode button until the page is in ``mode`` (it cycles through three modes)."""
+    for _ in range(4):
+        if driver.run("return document.documentElement.dataset.mode || document.documentElement.dataset.theme;") == mode:
+            return
+        driver.click(".theme-switch-button")
+    raise CheckFailed(f"{page}: the colour-mode button never switched to {mode!r}")
+
+
+def check_dark_mode(driver: WebDriver, language: str, name: str) -> str:
+    """Dark mode: a dark page with light text, and a dark tooltip; then back to light for the other pages."""
+    page = f"book/{language}/{name}.html"
+    light = driver.run(COLOURS_SCRIPT)
+    set_colour_mode(driver, "dark", page)
+    dark = driver.run(COLOURS_SCRIPT)
+    set_colour_mode(driver, "light", page)
+    problems = []
+    if dark["theme"] != "dark" or dark["background"] > 0.25 or dark["text"] < 0.6:
+        problems.append(f"dark mode shows background luminance {dark['background']:.2f} and text {dark['text']:.2f}")
+    if dark["tooltip"] is not None and dark["tooltip"] > 0.35:
+        problems.append(f"the glossary tooltip stays light in dark mode ({dark['tooltip']:.2f})")
+    if light["background"] < 0.75:
+        problems.append(f"light mode background luminance is {light['background']:.2f}")
+    if problems:
+        raise CheckFailed(f"{page}: " + "; ".join(problems))
+    return "dark mode dark (tooltip too)"
+
+
+SEARCH_RESULTS_SCRIPT = """
+const summary = document.querySelector('#search-results .search-summary, #search-results p');
+if (!summary || !summary.textContent.trim() || document.querySelector('#search-progress:not(:empty)')) return null;
+return Array.from(document.querySelectorAll('#search-results ul.search li a')).map(a => a.href);
+"""
+
+
+def check_search(driver: WebDriver, base_url: str, language: str, timeout: float) -> str:
+    """The search page finds this language's chapters for a query in this language."""
+    query = SEARCH_QUERIES[language]
+    driver.open(f"{base_url}/search.html?q={urllib.parse.quote(query)}")
+    links = driver.wait_for(SEARCH_RESULTS_SCRIPT, timeout, f"search results for {query!r}")
+    own = [link for link in links if f"/book/{language}/" in link]
+    if not own:
+        raise CheckFailed(f"search for {query!r} found no {language} chapter (results: {links[:5]})")
+    return f"search {query!r}: {len(own)} {language} chapter(s)"
+
+
 # --------------------------------------------------------------------------------------------------
 # Processes
 
@@ -443,7 +537,11 @@ def check_language(driver_url: str, chromium: str, base_url: str, language: str,
             try:
                 states[name] = check_page(driver, base_url, language, name, timeout)
                 check_interface_language(driver, language, name)
+                if name == GLOSSARY_PAGE:
+                    extra = [check_glossary_tooltip(driver, language, name), check_dark_mode(driver, language, name)]
                 check_twin_link(driver, base_url, language, name, timeout)
+                if name == GLOSSARY_PAGE:
+                    lines.append(f"ok   book/{language}/{name}.html: " + "; ".join(extra))
                 state = states[name]
                 lines.append(f"ok   book/{language}/{name}.html: math {state['math']}, images {state['images']} "
                              f"(GIFs {state['gifs']}), algorithm boxes {state['algorithmBoxes']}, "
@@ -452,6 +550,11 @@ def check_language(driver_url: str, chromium: str, base_url: str, language: str,
             except CheckFailed as failure:
                 problems.append(str(failure))
                 lines.append(f"FAIL {failure}")
+        try:
+            lines.append(f"ok   {check_search(driver, base_url, language, timeout)}")
+        except CheckFailed as failure:
+            problems.append(str(failure))
+            lines.append(f"FAIL {failure}")
     except CheckFailed as failure:
         problems.append(str(failure))
     finally:
