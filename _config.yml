@@ -95,6 +95,8 @@ sphinx:
     # The search finds Chinese words too (each run of Chinese characters indexed as overlapping pairs);
     # registered as the "zh" search language, which html_search_language below selects.
     bilingual_search: book/_ext
+    # {execution-report}: each chapter's execution time and when it last ran, from the nbval run's records.
+    execution_report: book/_ext
   config:
     # {footcite} makes footnote references that myst-parser does not see defined in the Markdown; it would
     # warn on every citation (undefined keys are still reported, by sphinxcontrib-bibtex). Without the

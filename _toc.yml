@@ -39,6 +39,7 @@ parts:
       - file: book/en/plotter
       - file: book/en/parallel
       - file: book/en/run_utils
+      - file: book/en/execution_report
   - caption: Extra material
     chapters:
       - file: book/en/extra_pg_proof1
@@ -78,6 +79,7 @@ parts:
       - file: book/zh/plotter
       - file: book/zh/parallel
       - file: book/zh/run_utils
+      - file: book/zh/execution_report
   - caption: 附加材料
     chapters:
       - file: book/zh/extra_pg_proof1
