@@ -211,7 +211,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--language", choices=LANGUAGES, action="append", help="default: both")
     parser.add_argument("--chapters", nargs="+", help="only these chapters (names of book/en/*.md)")
     parser.add_argument("--out", type=Path, default=EXPORT_DIR, help=f"default: {EXPORT_DIR.relative_to(REPO_ROOT)}")
-    parser.add_argument("--timeout", type=float, default=300, help="seconds to wait for MathJax before printing")
+    parser.add_argument("--timeout", type=float, default=900, help="seconds to wait for MathJax before printing")
     args = parser.parse_args(argv)
     out = args.out.resolve()
     out.mkdir(parents=True, exist_ok=True)
