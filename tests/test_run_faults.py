@@ -3,9 +3,10 @@ continued with ``--incremental``, two such commands at once, and how fast a usag
 
 Every fault is made to ``python -m spinup_lite.run`` started as a user would, in its own process group, with a
 real signal; the test then checks the exit status, that stderr is one line (no traceback from any process),
-and that no row or checkpoint was lost or written twice. Runs are tiny (CartPole, a few 300-step epochs). The launches no fault is made to (a reference run, the --resume or --incremental that finishes the
-job) call ``spinup_lite.run.main`` in this process instead: their training still runs in a subprocess, but
-their launcher does not pay another interpreter start and torch import (over 10 s each on a loaded machine).
+and that no row or checkpoint was lost or written twice. Runs are tiny (CartPole, a few 300-step epochs).
+The launches no fault is made to (a reference run, the --resume or --incremental that finishes the job) call
+``spinup_lite.run.main`` in this process instead: their training still runs in a subprocess, but their
+launcher does not pay another interpreter start and torch import (over 10 s each on a loaded machine).
 """
 import os
 import os.path as osp
