@@ -486,6 +486,7 @@ def main(argv=None):
     argv = sys.argv[1:] if argv is None else list(argv)
     with interrupts.raise_once_on_sigint():   # the first Ctrl-C stops the run, a second one cannot cut this short
         try:
+            interrupts.release_held_sigint()   # a Ctrl-C held back while this module loaded is raised here
             return _dispatch(argv)
         except UserError as err:
             print("spinup_lite: error: %s" % " ".join(str(err).split()), file=sys.stderr)

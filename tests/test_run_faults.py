@@ -24,6 +24,23 @@ from spinup_lite.utils.run_utils import run_state
 REPO_ROOT = osp.dirname(osp.dirname(osp.abspath(__file__)))
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="process groups and signals")
 
+
+@pytest.fixture(autouse=True)
+def sigint_not_ignored():
+    """Run as a background job of a script (``make test &``, nohup), pytest starts with SIGINT ignored, and its
+    launchers would inherit that and rightly keep ignoring Ctrl-C, so every Ctrl-C test would see exit 0. A
+    handled signal is back to its default in the processes started from here, so a handler meanwhile gives
+    the launchers the SIGINT of a terminal's foreground job."""
+    if signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:
+        yield
+        return
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 TINY = ["--env", "CartPole-v1", "--steps_per_epoch", "300", "--hid", "[8]", "--train_pi_iters", "2",
         "--train_v_iters", "2"]
 
@@ -135,6 +152,24 @@ def test_ctrl_c_at_any_moment_ends_with_130_one_line_and_an_exact_resume(tmp_pat
 
     assert _main_here(["--resume", run_dir], monkeypatch) == 0
     assert _rows(run_dir) == expected
+
+
+def test_a_ctrl_c_held_back_during_start_up_gets_the_one_line(capsys):
+    """The launcher holds SIGINT back while ``spinup_lite.run`` loads; one that came meanwhile must be raised
+    inside main's ``try``, not while main sets up its handler (that gave a traceback from
+    raise_once_on_sigint: the start-up moment above met it now and then). Made deterministic here: SIGINT is
+    sent to this process while blocked, as it is to a launcher in start-up."""
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        os.kill(os.getpid(), signal.SIGINT)   # pending, as in a launcher still importing
+        assert signal.SIGINT in signal.sigpending()
+        code = run.main(["ppo", "--env", "CartPole-v1", "--epochs", "1"])
+    except KeyboardInterrupt:   # a failure of this test, not the end of the session
+        pytest.fail("the held-back Ctrl-C escaped spinup_lite.run.main (a traceback for the user)")
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+    assert code == 130
+    assert capsys.readouterr().err == "spinup_lite: interrupted: stopped before a run started; nothing was saved\n"
 
 
 def test_ctrl_c_while_a_checkpoint_is_written_keeps_the_last_one(tmp_path, monkeypatch):

@@ -49,6 +49,15 @@ def _unblock_sigint():
         signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
 
+def release_held_sigint():
+    """Stop holding SIGINT back (see :func:`sigint_blocked`); one that came meanwhile is delivered now.
+
+    Call it where its ``KeyboardInterrupt`` is caught: ``spinup_lite.run.main`` calls it first thing inside
+    its ``try``, so that a Ctrl-C during the launcher's start-up gets the same one line as any other.
+    """
+    _unblock_sigint()
+
+
 def _exit_at_once(signum, frame):
     for stream in (sys.stdout, sys.stderr):
         try:
@@ -91,7 +100,8 @@ def _raise_once(signum, frame):
 @contextlib.contextmanager
 def raise_once_on_sigint():
     """Meanwhile the first SIGINT raises ``KeyboardInterrupt`` and later ones are ignored; the handler that
-    was there before comes back at the end.
+    was there before comes back at the end. A SIGINT held back by the caller stays held until it calls
+    :func:`release_held_sigint`.
 
     Nothing changes where SIGINT is ignored already (a launcher started with ``nohup``, or in the background
     of a script): such a process was asked not to stop on Ctrl-C.
@@ -104,8 +114,9 @@ def raise_once_on_sigint():
             installed = True
         except ValueError:   # not the main thread of the main interpreter: signals are not ours to handle
             pass
-    # `python -m spinup_lite.run` held SIGINT back while it loaded; one that came meanwhile is raised now.
-    _unblock_sigint()
+    # `python -m spinup_lite.run` held SIGINT back while it loaded. It is not released here: a Ctrl-C that
+    # came meanwhile would raise inside this generator, before the caller's `try` (a traceback); the caller
+    # releases it with release_held_sigint() inside its `try`.
     try:
         yield
     finally:
