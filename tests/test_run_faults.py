@@ -13,6 +13,7 @@ import os.path as osp
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
@@ -161,7 +162,9 @@ def test_a_ctrl_c_held_back_during_start_up_gets_the_one_line(capsys):
     sent to this process while blocked, as it is to a launcher in start-up."""
     previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     try:
-        os.kill(os.getpid(), signal.SIGINT)   # pending, as in a launcher still importing
+        # to this thread (another thread of pytest's could take a process-wide one): pending, as in a launcher
+        # that is still importing
+        signal.pthread_kill(threading.get_ident(), signal.SIGINT)
         assert signal.SIGINT in signal.sigpending()
         code = run.main(["ppo", "--env", "CartPole-v1", "--epochs", "1"])
     except KeyboardInterrupt:   # a failure of this test, not the end of the session
