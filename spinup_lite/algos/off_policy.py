@@ -38,7 +38,7 @@ import numpy as np
 import torch
 
 from spinup_lite.utils import parallel
-from spinup_lite.utils.space_checks import check_action_space, check_flat_observations  # noqa: F401
+from spinup_lite.utils.space_checks import check_action_space, check_flat_observations
 from spinup_lite.utils.errors import UserError
 
 

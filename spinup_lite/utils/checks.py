@@ -15,7 +15,7 @@ import math
 import numbers
 
 from spinup_lite.utils.errors import UserError
-from spinup_lite.utils.space_checks import check_spaces  # noqa: F401 - part of this module's interface
+from spinup_lite.utils.space_checks import check_spaces
 
 # Whole numbers, with the smallest value each may take.
 COUNTS = dict(
