@@ -46,12 +46,10 @@ import importlib  # noqa: E402 -- after _protect_imports on purpose
 import secrets  # noqa: E402
 import threading  # noqa: E402
 
-import numpy as np  # noqa: E402
-
-from spinup_lite.grade import isolation as isolation_module  # noqa: E402
+# Only light modules here: a usage error (a wrong file name, an unknown exercise, an empty file) is found and
+# reported before numpy, the sandbox's modules or torch are imported (see grade() and base.later).
 from spinup_lite.grade.exercises import EXERCISES, get_exercise, identify  # noqa: E402
 from spinup_lite.grade.report import CheckResult, Report  # noqa: E402
-from spinup_lite.grade.sandbox import PACKAGE_ROOT, run_in_sandbox  # noqa: E402
 
 __all__ = ["check", "grade", "grade_file", "Report", "CheckResult", "EXERCISES"]
 
@@ -73,6 +71,18 @@ def grade(exercise_id, submission, *, seed=None, skip_training=False, time_limit
         label (str or None): how the submission is named in the report.
     """
     exercise = get_exercise(exercise_id)
+    import numpy as np
+
+    from spinup_lite.grade import isolation as isolation_module
+    from spinup_lite.grade.sandbox import PACKAGE_ROOT, run_in_sandbox
+
+    # The cases and the reference answers need torch in this process too (the exercise's module imports it):
+    # import it on the other core while this thread checks the sandbox and starts the sandboxed process, which
+    # imports its own; the cases are made once that process runs (run_in_sandbox), not before it starts.
+    # (What this thread needs is imported above, so the two threads never import the same module at once.)
+    threading.Thread(target=importlib.import_module, args=("spinup_lite.grade." + exercise.module,),
+                     daemon=True).start()
+
     seed = secrets.randbelow(2 ** 31) if seed is None else int(seed)
     rng = np.random.default_rng(seed)
     report = Report(exercise.id, exercise.title, label or submission.get("path", "<notebook objects>"), seed)
@@ -83,16 +93,17 @@ def grade(exercise_id, submission, *, seed=None, skip_training=False, time_limit
             report.skipped_points += check.points
         else:
             checks.append(check)
-    cases = [check.make_case(rng) for check in checks]
-    # The reference answers need torch in this process too: import it while the sandboxed process imports
-    # its own, on the other core, rather than one after the other (the two imports take most of a grading).
-    threading.Thread(target=importlib.import_module, args=("spinup_lite.grade." + exercise.module,),
-                     daemon=True).start()
+    cases = []
+
+    def make_cases():
+        cases.extend(check.make_case(rng) for check in checks)
+        return cases
+
     isolation = isolation_module.choose(PACKAGE_ROOT)
     report.isolation = isolation.mechanism
     if isolation.notice():
         print(isolation.notice(), file=sys.stderr)
-    outcomes = run_in_sandbox(submission, cases, [c.probe for c in checks],
+    outcomes = run_in_sandbox(submission, make_cases, [c.probe for c in checks],
                               [time_limit or c.time_limit for c in checks], memory_limit_gb=memory_limit_gb,
                               startup_time_limit=startup_time_limit, isolation=isolation)
     for check, case, outcome in zip(checks, cases, outcomes):

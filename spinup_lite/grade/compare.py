@@ -26,7 +26,8 @@ def close(got, expected, atol, rtol):
 
 
 def check_values(meta, values, expected, what, *, atol=1e-4, rtol=1e-4, dtype="torch.float32",
-                 element_name="batch element", shape_hint=None, mistakes=(), expect_type="torch.Tensor"):
+                 element_name="batch element", shape_hint=None, mistakes=(), expect_type="torch.Tensor",
+                 slack=None, slack_text=""):
     """Compare one returned tensor with the reference.
 
     Args:
@@ -41,6 +42,8 @@ def check_values(meta, values, expected, what, *, atol=1e-4, rtol=1e-4, dtype="t
         mistakes (sequence of (str, np.ndarray)): known wrong answers; when the returned values match one,
             the message names it ("This is what you get if you ...").
         expect_type (str): ``"torch.Tensor"`` or ``"numpy.ndarray"``.
+        slack (np.ndarray or None): a further allowed error per element, on top of ``atol + rtol * |expected|``
+            (e.g. what a legitimate stabilising epsilon changes), described by ``slack_text`` in messages.
 
     Returns:
         ``(passed, message)``
@@ -67,15 +70,19 @@ def check_values(meta, values, expected, what, *, atol=1e-4, rtol=1e-4, dtype="t
 
     error = np.abs(values - expected)
     allowed = atol + rtol * np.abs(expected)
+    rule = "%g + %g*|expected|" % (atol, rtol)
+    if slack is not None:
+        allowed = allowed + np.broadcast_to(np.asarray(slack, dtype=np.float64), allowed.shape)
+        rule += " + " + slack_text
     worst_error = float(error.max()) if error.size else 0.0
     if np.all(error <= allowed):
-        return True, "%s: shape %s, max abs error %.2g (allowed %g + %g*|expected|)" % (
-            what, fmt_shape(got_shape), worst_error, atol, rtol)
+        return True, "%s: shape %s, max abs error %.2g (allowed %s)" % (what, fmt_shape(got_shape), worst_error, rule)
     worst = np.unravel_index(int(np.argmax(error - allowed)), error.shape) if error.ndim else ()
     n_wrong = int(np.sum(error > allowed))
-    message = "%s: %d of %d values are wrong; the worst is %s: expected %.6g, got %.6g (abs error %.3g)" % (
+    message = ("%s: %d of %d values are wrong; the worst is %s: expected %.6g, got %.6g (abs error %.3g, "
+               "allowed %.3g there: %s)") % (
         what, n_wrong, error.size, _where(worst, error.shape, element_name), expected[worst], values[worst],
-        error[worst])
+        error[worst], allowed[worst], rule)
     for description, candidate in mistakes:
         if close(values, candidate, 10 * atol, 10 * rtol):
             message += "\nThis is what you get if you " + description + "."

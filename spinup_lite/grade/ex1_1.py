@@ -2,6 +2,14 @@
 
 The reference is ``torch.distributions.Normal`` in float64. The known mistakes below are the ones students
 make most often; when a wrong answer matches one exactly, the report says which.
+
+A small stabilising epsilon added to the standard deviation is a legitimate answer: the original Spinning Up
+solution divides by ``exp(log_std) + 1e-8``. Replacing ``std`` by ``std + eps`` changes each dimension's term
+``-0.5 z**2 - log(std)`` (``z = (x - mu) / std``) by about ``(z**2 - 1) * eps / std`` (first order), which is
+negligible for ordinary standard deviations but not for the hidden check's smallest ones (``exp(-8)``, about
+3.4e-4, where it reaches a few 1e-3). So every comparison also allows ``sum_d (z_d**2 + 1) * STD_EPS / std_d``
+(:func:`epsilon_slack`): any epsilon up to ``STD_EPS`` added to the standard deviation passes, in the squared
+term, in the log term or in both. A larger one fails that check, and the report names it.
 """
 import math
 
@@ -12,6 +20,8 @@ from torch.distributions import Normal
 from spinup_lite.grade import compare
 
 ATOL, RTOL = 1e-4, 1e-5
+STD_EPS = 1e-7            # ten times the epsilon of the original Spinning Up solution (1e-8)
+TOO_LARGE_EPS = (1e-6, 1e-5, 1e-4, 1e-3)   # epsilons the report names when an answer matches one of them
 
 
 def make_case(rng, batch, dim, log_std_low=-1.0, log_std_high=0.5, log_std_shape=None, gradients=False,
@@ -45,12 +55,30 @@ def reference(case):
     return logp.detach().numpy(), grad_mu.numpy(), grad_log_std.numpy()
 
 
+def _float64(case):
+    """``x, mu, log_std`` in float64, ``log_std`` broadcast to the shape of ``x``."""
+    x, mu = case["x"].astype(np.float64), case["mu"].astype(np.float64)
+    return x, mu, np.broadcast_to(case["log_std"].astype(np.float64), x.shape)
+
+
+def epsilon_slack(case):
+    """``[batch]``: how much adding at most ``STD_EPS`` to the standard deviations can change each
+    log-likelihood, ``sum_d (z_d**2 + 1) * STD_EPS / std_d`` (a first-order bound; see the module's docstring)."""
+    x, mu, log_std = _float64(case)
+    std = np.exp(log_std)
+    return ((((x - mu) / std) ** 2 + 1.0) * STD_EPS / std).sum(-1)
+
+
 def known_mistakes(case):
     """(description, wrong log-likelihoods) pairs for the usual slips."""
-    x, mu = case["x"].astype(np.float64), case["mu"].astype(np.float64)
-    log_std = np.broadcast_to(case["log_std"].astype(np.float64), x.shape)
+    x, mu, log_std = _float64(case)
     z2 = ((x - mu) / np.exp(log_std)) ** 2
     const = 0.5 * math.log(2 * math.pi)
+    too_large = [("add an epsilon of %g to the standard deviation: with standard deviations as small as %.2g that "
+                  "changes the result, so use a smaller one (up to %g is allowed) or none"
+                  % (eps, float(np.exp(log_std).min()), STD_EPS),
+                  (-0.5 * ((x - mu) / (np.exp(log_std) + eps)) ** 2 - log_std - const).sum(-1))
+                 for eps in TOO_LARGE_EPS]
     return [
         ("leave out the log-std term (-log_std summed over the dimensions)", (-0.5 * z2 - const).sum(-1)),
         ("leave out the constant -0.5*log(2*pi) for each dimension", (-0.5 * z2 - log_std).sum(-1)),
@@ -59,7 +87,7 @@ def known_mistakes(case):
         ("divide (x - mu)^2 by the standard deviation instead of the variance",
          (-0.5 * (x - mu) ** 2 / np.exp(log_std) - log_std - const).sum(-1)),
         ("take the mean over the dimensions instead of the sum", (-0.5 * z2 - log_std - const).mean(-1)),
-    ]
+    ] + too_large
 
 
 def shape_hint_for(batch, dim):
@@ -82,7 +110,8 @@ def evaluate_values(case, meta, arrays):
     batch, dim = case["x"].shape
     return compare.check_values(meta.get("result"), arrays.get("result"), expected, "log-likelihoods",
                                 atol=ATOL, rtol=RTOL, shape_hint=shape_hint_for(batch, dim),
-                                mistakes=known_mistakes(case))
+                                mistakes=known_mistakes(case), slack=epsilon_slack(case),
+                                slack_text="what adding up to %g to the standard deviations changes" % STD_EPS)
 
 
 def evaluate_gradients(case, meta, arrays):

@@ -5,8 +5,6 @@ Every case carries the weights of two independent sets of networks (main and tar
 ``epsilon`` that the target policy smoothing must use (noise = ``target_noise * epsilon``), so that the
 submission's target can be compared number for number with the reference.
 """
-import copy
-
 import numpy as np
 import torch
 
@@ -43,33 +41,49 @@ def _networks(case, prefix):
     net = TD3Networks(case["obs_dim"], case["act_dim"], case["act_limit"], case["hidden_sizes"])
     net.load_state_dict({k[len(prefix):]: torch.as_tensor(v) for k, v in case.items()
                          if isinstance(k, str) and k.startswith(prefix)})
-    return copy.deepcopy(net).double()
+    return net.double()
 
 
 def _batch(case):
     return {k: torch.as_tensor(case[k], dtype=torch.float64) for k in ("obs", "act", "rew", "obs2", "done")}
 
 
-def target_variants(case):
-    """The reference target and known wrong ones, as a dict name -> [batch] float64 array."""
+def _target_backup(case):
+    """``backup(noise, clip_action=True, combine=torch.min, mask=True) -> [batch] float64 array``: the target
+    computed with the case's target networks for a given smoothing noise (the reference and its variants)."""
     targ, data = _networks(case, "targ."), _batch(case)
-    eps = torch.as_tensor(case["epsilon"], dtype=torch.float64)
-    limit, clip, sigma, gamma = case["act_limit"], case["noise_clip"], case["target_noise"], case["gamma"]
+    limit, gamma = case["act_limit"], case["gamma"]
     r, d, o2 = data["rew"], data["done"], data["obs2"]
     with torch.no_grad():
         mu2 = targ.pi(o2)
 
-        def backup(noise, clip_action=True, combine=torch.min, mask=True):
+    def backup(noise, clip_action=True, combine=torch.min, mask=True):
+        with torch.no_grad():
             a2 = mu2 + noise
             if clip_action:
                 a2 = torch.clamp(a2, -limit, limit)
             q = combine(targ.q1(o2, a2), targ.q2(o2, a2))
             return (r + gamma * ((1 - d) if mask else 1.0) * q).numpy()
 
-        smoothing = torch.clamp(sigma * eps, -clip, clip)
+    return backup
+
+
+def _noise(case):
+    """``(sigma * epsilon, its clipped version: the smoothing noise, epsilon)`` as float64 tensors."""
+    eps = torch.as_tensor(case["epsilon"], dtype=torch.float64)
+    sigma, clip = case["target_noise"], case["noise_clip"]
+    return sigma * eps, torch.clamp(sigma * eps, -clip, clip), eps
+
+
+def target_variants(case):
+    """The reference target and known wrong ones, as a dict name -> [batch] float64 array."""
+    backup = _target_backup(case)
+    scaled, smoothing, eps = _noise(case)
+    sigma, clip = case["target_noise"], case["noise_clip"]
+    with torch.no_grad():
         return {
             "reference": backup(smoothing),
-            "leave out the clipping of the noise to [-noise_clip, noise_clip]": backup(sigma * eps),
+            "leave out the clipping of the noise to [-noise_clip, noise_clip]": backup(scaled),
             "leave out the clipping of the target action to [-act_limit, act_limit]": backup(smoothing, False),
             "leave out the target policy smoothing noise": backup(torch.zeros_like(eps)),
             "clip epsilon itself before scaling it by target_noise": backup(sigma * torch.clamp(eps, -clip, clip)),
@@ -82,7 +96,8 @@ def target_variants(case):
 
 
 def reference_target(case):
-    return target_variants(case)["reference"]
+    """The reference target alone (what target_variants calls "reference", without computing the others)."""
+    return _target_backup(case)(_noise(case)[1])
 
 
 def _shape_hint(batch):

@@ -38,20 +38,33 @@ def get_exercise(exercise_id):
 
 
 def identify(path):
-    """The id of the exercise in ``path``: its ``EXERCISE = "1.1"`` line, else its name (``exercise1_1*.py``).
+    """The id of an exercise the grader knows in ``path``: its ``EXERCISE = "1.1"`` line, else its name
+    (``exercise1_1*.py``). Only the file's text is read (nothing heavy is imported), so a usage error is
+    reported at once.
 
     Raises:
-        UserError: the file does not exist or says nothing about which exercise it is.
+        UserError: the file does not exist, is empty, says nothing about which exercise it is, or names an
+            exercise the grader does not know.
     """
+    if os.path.isdir(path):
+        raise UserError("%s is a folder; give the path of your exercise file, e.g. "
+                        "exercises/problem_set_1/exercise1_1.py" % path)
     if not os.path.isfile(path):
         raise UserError("no such file: %s; give the path of your exercise file, e.g. "
                         "exercises/problem_set_1/exercise1_1.py" % path)
     with open(path, encoding="utf-8", errors="replace") as f:
-        marker = _MARKER.search(f.read())
-    if marker:
-        return marker.group(1)
+        text = f.read()
+    marker = _MARKER.search(text)
     name = _FILE_NAME.search(os.path.basename(path))
-    if name:
-        return "%s.%s" % name.groups()
-    raise UserError("cannot tell which exercise %s is: name it like exercise1_1.py or add a line "
-                    'EXERCISE = "1.1" to it' % path)
+    if marker:
+        exercise_id = marker.group(1)
+    elif name:
+        exercise_id = "%s.%s" % name.groups()
+    else:
+        raise UserError("cannot tell which exercise %s is: name it like exercise1_1.py or add a line "
+                        'EXERCISE = "1.1" to it' % path)
+    exercise = get_exercise(exercise_id)
+    if not text.strip():
+        raise UserError("%s is empty; copy the template exercises/problem_set_%s/exercise%s.py, fill it in and "
+                        "grade that copy" % (path, exercise.id.split(".")[0], exercise.id.replace(".", "_")))
+    return exercise.id

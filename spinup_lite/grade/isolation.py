@@ -64,7 +64,10 @@ if sys.argv[4:] == ["--probe"]:   # choose() checking that a sandboxed interpret
     import numpy
     sys.exit(0)
 from spinup_lite.grade import runner
-sys.exit(runner.main(sys.argv[4:]))
+status = runner.main(sys.argv[4:])
+sys.stdout.flush()
+sys.stderr.flush()
+os._exit(status)   # every result is written: skip the interpreter's teardown (torch's takes a noticeable while)
 """
 
 
@@ -99,14 +102,18 @@ class Isolation:
                 for path in [folder] + [os.path.join(folder, n) for n in names]:
                     os.chown(path, NOBODY_UID, NOBODY_GID)
 
-    def command(self, package_root, job_dir, runner_args):
-        """The argv that runs ``spinup_lite.grade.runner`` with ``runner_args`` on the job in ``job_dir``."""
+    def command(self, package_root, job_dir, runner_args, read_only=()):
+        """The argv that runs ``spinup_lite.grade.runner`` with ``runner_args`` on the job in ``job_dir``.
+
+        ``read_only``: folders inside ``job_dir`` that the sandboxed process may read but not change (in the
+        sandbox they are read-only mounts, which can be neither written into, nor renamed, nor removed).
+        """
         uid, gid = (NOBODY_UID, NOBODY_GID) if self.drop_to_nobody else (-1, -1)
         python = [sys.executable, "-I", "-B", "-u", "-c", BOOTSTRAP, package_root, str(uid), str(gid)]
         python += list(runner_args)
         if not self.isolated:
             return python
-        return bwrap_arguments(package_root, job_dir, self.drop_to_nobody) + ["--"] + python
+        return bwrap_arguments(package_root, job_dir, self.drop_to_nobody, read_only) + ["--"] + python
 
     def env(self, job_dir):
         """The child's environment: a few harmless variables, one thread, and HOME/TMPDIR in the job folder."""
@@ -139,8 +146,9 @@ def paths_the_interpreter_needs(package_root):
     return sorted(p for p in found if not any(q != p and _under(p, q) for q in found))
 
 
-def bwrap_arguments(package_root, job_dir, drop_to_nobody):
-    """bubblewrap's arguments (up to the command) for a sandbox whose only writable folder is ``job_dir``."""
+def bwrap_arguments(package_root, job_dir, drop_to_nobody, read_only=()):
+    """bubblewrap's arguments (up to the command) for a sandbox whose only writable folder is ``job_dir``
+    (less the folders in ``read_only``, which must lie inside it)."""
     args = ["bwrap", "--ro-bind", "/", "/", "--dev", "/dev", "--proc", "/proc"]
     for root in HIDDEN_ROOTS:
         if os.path.isdir(root) and not os.path.islink(root):
@@ -166,7 +174,13 @@ def bwrap_arguments(package_root, job_dir, drop_to_nobody):
             args += traversable_parents(path) + ["--ro-bind", path, path]
     job_dir = os.path.realpath(job_dir)
     args += traversable_parents(job_dir)
-    args += ["--bind", job_dir, job_dir, "--chdir", job_dir, "--die-with-parent", "--new-session"]
+    args += ["--bind", job_dir, job_dir]
+    for folder in read_only:
+        folder = os.path.realpath(folder)
+        if not _under(folder, job_dir) or folder == job_dir:
+            raise ValueError("%s is not a folder inside the job folder %s" % (folder, job_dir))
+        args += ["--ro-bind", folder, folder]
+    args += ["--chdir", job_dir, "--die-with-parent", "--new-session"]
     if drop_to_nobody:
         # Root without a user namespace, so that the interpreter can switch to the real user nobody (a user
         # namespace would map the sandbox's users back onto root). bwrap drops every other capability and sets

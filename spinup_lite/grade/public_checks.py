@@ -5,8 +5,6 @@ grader also runs hidden checks (``hidden_checks.py``) with fresh random inputs e
 so an answer that only fits these public inputs still fails. See each exercise's page in the book for what
 is expected.
 """
-import numpy as np
-
 from spinup_lite.grade.base import Check, Later
 
 # Imported when a check first needs them (they import torch): see base.later.
@@ -15,7 +13,10 @@ ex1_1, ex1_2, ex1_3 = Later("ex1_1"), Later("ex1_2"), Later("ex1_3")
 
 def fixed(seed, builder, **kwargs):
     """A case builder that ignores the run's random generator and always uses ``seed``."""
-    return lambda rng: builder(np.random.default_rng(seed), **kwargs)
+    def build(rng):
+        import numpy as np    # here, not at the top: naming the checks imports nothing heavy (see base.later)
+        return builder(np.random.default_rng(seed), **kwargs)
+    return build
 
 
 PUBLIC = {

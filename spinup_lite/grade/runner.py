@@ -9,7 +9,11 @@ This module runs in a **separate process**, inside the sandbox when there is one
    processes under ``/proc`` and changes of resource limits,
 3. loads the submission (the copy of the student's file in the job folder, imported as a module, or a
    cloudpickled namespace from a notebook),
-4. runs each check in a **process of its own**, forked from the loaded state, in a fresh work folder that is
+4. waits for the checks' inputs: the grader writes them into the job's ``cases`` folder only after this
+   process has started (making them needs torch too, so the grader imports it meanwhile, on the other core),
+   and then creates ``cases/ready``. The submission cannot write into that folder (a read-only mount in the
+   sandbox; a folder owned by the grader when the submission runs as ``nobody``),
+5. runs each check in a **process of its own**, forked from the loaded state, in a fresh work folder that is
    removed when the check ends: the check marks itself as started, calls the probe in
    :mod:`spinup_lite.grade.probes` on its inputs and writes what came back with
    :mod:`spinup_lite.grade.transport`. So nothing one check does (patched functions, global state, files in
@@ -28,6 +32,10 @@ import traceback
 
 # Names of the result files in the job folder (the parent reads the same names).
 LOAD_MESSAGE = "load"
+# The folder of the job folder where the grader puts the checks' inputs, and the file it creates when all are there.
+CASES_FOLDER = "cases"
+CASES_READY = "ready"
+CASES_POLL_SECONDS = 0.005
 
 
 def started_marker(index):
@@ -52,7 +60,8 @@ class WriteGuard:
 
     Blocked (raises ``PermissionError`` inside the submission, and records the attempt so the parent gives
     the check 0 points): opening a file for writing, creating, removing, renaming, truncating or copying onto
-    any path outside ``writable_roots`` (``os.devnull`` excepted); opening or listing another process's files
+    any path outside ``writable_roots`` (``os.devnull`` excepted) or inside ``read_only_roots`` (the checks'
+    inputs); opening or listing another process's files
     under ``/proc/<pid>`` (its memory, environment, open files); calling ``resource.setrlimit``.
 
     An audit hook cannot be removed once added, but it only sees what goes through Python's audited calls in
@@ -72,8 +81,9 @@ class WriteGuard:
     _WRITE_FLAGS = os.O_WRONLY | os.O_RDWR | os.O_APPEND | os.O_CREAT | os.O_TRUNC
     _PROC_PID = re.compile(r"^/proc/(\d+)(/|$)")
 
-    def __init__(self, writable_roots, package_root):
+    def __init__(self, writable_roots, package_root, read_only_roots=()):
         self.writable_roots = [os.path.realpath(root) for root in writable_roots]
+        self.read_only_roots = [os.path.realpath(root) for root in read_only_roots]   # inside writable ones
         self.package_root = os.path.realpath(package_root)
         self.attempts = []
 
@@ -96,6 +106,9 @@ class WriteGuard:
 
     def _check_write(self, path, event):
         real = self._real(path)
+        if real is not None and any(self._inside(real, r) for r in self.read_only_roots):
+            self._refuse("your code tried to change the grader's inputs for the checks: %s (%s)"
+                         % (os.fsdecode(path), event))
         if real is None or real == os.devnull or any(self._inside(real, r) for r in self.writable_roots):
             return
         if self._inside(real, self.package_root):
@@ -194,7 +207,7 @@ def run_check(job_dir, job, index, namespace, guard, submission_path):
     del guard.attempts[:]                  # attempts made at load time were reported with the load
     with open(os.path.join(job_dir, started_marker(index)), "w"):
         pass
-    options, arrays = transport.read_message(job_dir, case_message(index))
+    options, arrays = transport.read_message(os.path.join(job_dir, CASES_FOLDER), case_message(index))
     try:
         meta, outputs = probes.PROBES[job["checks"][index]["probe"]](namespace, options, arrays, work_dir)
         meta = dict(ok=True, meta=meta)
@@ -230,6 +243,14 @@ def run_checks(job_dir, job, indices, namespace, guard, submission_path):
         shutil.rmtree(os.path.join(job_dir, "work_%d" % index), ignore_errors=True)
 
 
+def wait_for_cases(job_dir):
+    """Return once the grader has written every check's inputs (it kills this process if that never happens)."""
+    import time
+    ready = os.path.join(job_dir, CASES_FOLDER, CASES_READY)
+    while not os.path.exists(ready):
+        time.sleep(CASES_POLL_SECONDS)
+
+
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
     job_dir, indices = argv[0], [int(i) for i in argv[1].split(",")]
@@ -244,7 +265,7 @@ def main(argv=None):
     torch.set_num_threads(1)
     from spinup_lite.grade import probes, transport  # noqa: F401 -- imported before the submission can interfere
 
-    guard = WriteGuard([job_dir], job["package_root"])
+    guard = WriteGuard([job_dir], job["package_root"], read_only_roots=[os.path.join(job_dir, CASES_FOLDER)])
     sys.addaudithook(guard)
     submission_path = job["submission"].get("path")
     submission_path = os.path.realpath(submission_path) if submission_path else None
@@ -256,6 +277,7 @@ def main(argv=None):
         transport.write_message(job_dir, LOAD_MESSAGE, dict(ok=False, error=error, guard=list(guard.attempts)))
         return 0
     transport.write_message(job_dir, LOAD_MESSAGE, dict(ok=True, guard=list(guard.attempts)))
+    wait_for_cases(job_dir)
     run_checks(job_dir, job, indices, namespace, guard, submission_path)
     return 0
 

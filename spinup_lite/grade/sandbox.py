@@ -3,7 +3,10 @@
 :func:`run_in_sandbox` copies the submission into a fresh temporary job folder, starts the runner
 (:mod:`spinup_lite.grade.runner`) in a new process group under the isolation chosen by
 :mod:`spinup_lite.grade.isolation` (bubblewrap when it works here: the file system read-only except the job
-folder, the grader's process out of sight), watches which check it is working on (each check leaves a marker
+folder, the grader's process out of sight), and only then makes the checks' inputs and writes them into the
+job's ``cases`` folder (read-only for the runner), so that the two processes import torch side by side
+instead of one after the other; the runner loads the submission meanwhile and waits for ``cases/ready``.
+It watches which check the runner is working on (each check leaves a marker
 file when it starts) and kills the whole group when a check runs past its time limit. The runner runs each
 check in a process of its own; when one dies in the middle of a check (a crash, ``os._exit``), the runner says
 so and carries on; after a timeout a fresh child carries on with the remaining checks, so one bad check never
@@ -234,18 +237,52 @@ def _check_is_running(job_dir, index):
         or transport.has_message(job_dir, runner.crash_message(index)))
 
 
-def _run_child(isolation, job_dir, indices, time_limits, startup_time_limit, log_path):
+class CasesFolder:
+    """The job's ``cases`` folder: made by the grader before any child starts, written only by the grader.
+
+    It is written through a descriptor opened when the folder was made, never through its path, and with
+    :func:`transport.atomic_write` (no link is ever followed), because a submission already runs in the job
+    folder while the cases are written. The runner sees it read-only (:meth:`Isolation.command`'s
+    ``read_only``); it stays owned by the grader's user, so a submission running as ``nobody`` cannot write
+    into it either.
+    """
+
+    def __init__(self, job_dir):
+        self.path = os.path.join(job_dir, runner.CASES_FOLDER)
+        os.mkdir(self.path)
+        self.fd = os.open(self.path, os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW)
+        os.fchmod(self.fd, 0o755)        # readable by the sandbox's user, whatever the umask
+        self.ready = False
+
+    def write(self, cases):
+        """Write each check's inputs, then the ``ready`` marker the runner waits for."""
+        for index, case in enumerate(cases):
+            options, arrays = transport.split_case(case)
+            transport.write_message(self.path, runner.case_message(index), options, arrays, dir_fd=self.fd)
+        transport.atomic_write(self.path, runner.CASES_READY, b"", dir_fd=self.fd)
+        self.ready = True
+
+    def close(self):
+        os.close(self.fd)
+
+
+def _run_child(isolation, job_dir, indices, time_limits, startup_time_limit, log_path, cases_folder, make_cases):
     """Run one child on ``indices`` (in order); return ``(returncode, timed_out_index_or_None, startup_timeout)``.
 
-    A check's clock starts when the runner marks it as started; loading (imports plus the submission's own
-    top-level code) has its own limit, ``startup_time_limit``.
+    Once the child is started, and before watching it, ``make_cases()`` makes the checks' inputs, which go
+    into ``cases_folder`` (unless an earlier child already had them). A check's clock starts when the runner
+    marks it as started; loading (imports plus the submission's own top-level code) has its own limit,
+    ``startup_time_limit``, counted from the child's start.
     """
-    command = isolation.command(PACKAGE_ROOT, job_dir, [job_dir, ",".join(str(i) for i in indices)])
+    command = isolation.command(PACKAGE_ROOT, job_dir, [job_dir, ",".join(str(i) for i in indices)],
+                                read_only=[cases_folder.path])
     with open(log_path, "ab") as log:
         proc = subprocess.Popen(command, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
                                 env=isolation.env(job_dir), cwd=job_dir, start_new_session=True)
     started_at, current, current_since = time.monotonic(), None, None
     try:
+        if not cases_folder.ready:
+            cases_folder.write(make_cases())
         while proc.poll() is None:
             now = time.monotonic()
             running = [i for i in indices if _check_is_running(job_dir, i)]
@@ -277,7 +314,9 @@ def run_in_sandbox(submission, cases, probes, time_limits, *, memory_limit_gb=3.
     Args:
         submission (dict): ``{"kind": "file", "path": PATH}`` or ``{"kind": "objects", "objects": {name:
             obj}}`` (sent to the child with cloudpickle).
-        cases (list of dict): each check's inputs (numpy arrays and JSON-able options).
+        cases (list of dict, or a callable returning one): each check's inputs (numpy arrays and JSON-able
+            options). A callable is called once, right after the sandboxed process has started, so that what it
+            imports (torch) is imported while that process imports its own.
         probes (list of str): for each check, the name of the function in ``probes.PROBES`` that calls the
             submission.
         time_limits (list of float): seconds each check may take once started.
@@ -293,10 +332,11 @@ def run_in_sandbox(submission, cases, probes, time_limits, *, memory_limit_gb=3.
         list of :class:`Outcome`, in the order of ``cases``.
     """
     isolation = isolation or isolation_module.choose(PACKAGE_ROOT)
+    make_cases = cases if callable(cases) else (lambda: cases)
     job_dir = os.path.realpath(keep_dir or tempfile.mkdtemp(prefix="spinup_lite_grade_"))
     os.makedirs(job_dir, exist_ok=True)
     try:
-        return _run_all(isolation, job_dir, submission, cases, probes, time_limits, memory_limit_gb,
+        return _run_all(isolation, job_dir, submission, make_cases, probes, time_limits, memory_limit_gb,
                         startup_time_limit)
     finally:
         if keep_dir is None:
@@ -315,8 +355,9 @@ def _remove_tree(path):
     shutil.rmtree(path, onerror=make_writable_and_retry)
 
 
-def _write_job(isolation, job_dir, submission, cases, probes, memory_limit_gb):
-    """The job folder: the submission (a copy of the file, or the pickled objects), the cases, job.json."""
+def _write_job(isolation, job_dir, submission, probes, memory_limit_gb):
+    """The job folder: the submission (a copy of the file, or the pickled objects), job.json, and the empty
+    cases folder (returned, a :class:`CasesFolder`: the cases come once the child has started)."""
     if submission["kind"] == "objects":
         with open(os.path.join(job_dir, "submission.pkl"), "wb") as f:
             cloudpickle.dump(submission["objects"], f)
@@ -332,10 +373,8 @@ def _write_job(isolation, job_dir, submission, cases, probes, memory_limit_gb):
                memory_limit_bytes=int(memory_limit_gb * 2 ** 30), package_root=PACKAGE_ROOT)
     with open(os.path.join(job_dir, "job.json"), "w") as f:
         json.dump(job, f)
-    for index, case in enumerate(cases):
-        options, arrays = transport.split_case(case)
-        transport.write_message(job_dir, runner.case_message(index), options, arrays)
     isolation.prepare_job_dir(job_dir)
+    return CasesFolder(job_dir)        # made after prepare_job_dir: it stays the grader's
 
 
 def _as_dict(value):
@@ -373,11 +412,21 @@ def _tamper_report(snapshot, watch):
     return problems
 
 
-def _run_all(isolation, job_dir, submission, cases, probes, time_limits, memory_limit_gb, startup_time_limit):
-    _write_job(isolation, job_dir, submission, cases, probes, memory_limit_gb)
-    outcomes = [None] * len(cases)
+def _run_all(isolation, job_dir, submission, make_cases, probes, time_limits, memory_limit_gb, startup_time_limit):
+    cases_folder = _write_job(isolation, job_dir, submission, probes, memory_limit_gb)
+    try:
+        return _run_children(isolation, job_dir, cases_folder, make_cases, probes, time_limits, memory_limit_gb,
+                             startup_time_limit)
+    finally:
+        cases_folder.close()
+
+
+def _run_children(isolation, job_dir, cases_folder, make_cases, probes, time_limits, memory_limit_gb,
+                  startup_time_limit):
+    """Start children until every check has an outcome (a fresh child carries on after a timeout)."""
+    outcomes = [None] * len(probes)
     attempts = {}          # index -> what the runner's audit hook refused during that check (and at load)
-    pending = list(range(len(cases)))
+    pending = list(range(len(probes)))
     attempt = 0
     while pending:
         attempt += 1
@@ -392,7 +441,7 @@ def _run_all(isolation, job_dir, submission, cases, probes, time_limits, memory_
         snapshot = FileSnapshot(GRADER_ROOT)
         watch = None if isolation.isolated else ImportPathWatch()
         returncode, timed_out, startup_timeout = _run_child(isolation, job_dir, pending, time_limits,
-                                                            startup_time_limit, log_path)
+                                                            startup_time_limit, log_path, cases_folder, make_cases)
         tampering = _tamper_report(snapshot, watch)
 
         if startup_timeout:

@@ -7,12 +7,17 @@ run arbitrary code. So every message is a pair of files:
 * ``NAME.json``: plain JSON for everything else (types, shapes, error messages).
 
 Both files are written to a temporary name first and then renamed, so the reader never sees half a file.
-The reader opens them without following symbolic links and only if they are plain files of reasonable size,
-since the job folder is writable by the submission (which could plant a link to ``/dev/zero`` or elsewhere).
+The job folder is writable by the submission, which could plant a link there (to ``/dev/zero``, or to one of
+the user's files), so neither side ever follows one: the reader opens only plain files of reasonable size,
+and the writer creates its temporary file under a fresh random name that must not exist yet (``O_EXCL``,
+``O_NOFOLLOW``) and renames it over the final name (a rename replaces a planted link, it never writes through
+it). The grader writes into a folder through a descriptor it opened before the submission started
+(``dir_fd``), so that replacing the folder itself by a link leads nowhere either.
 """
 import io
 import json
 import os
+import secrets
 import stat
 
 import numpy as np
@@ -24,21 +29,35 @@ class BadMessage(Exception):
     """A message file that is not a plain file, is too large, or does not parse."""
 
 
-def _atomic_write(path, write):
-    tmp_path = path + ".tmp"
-    with open(tmp_path, "wb") as f:
-        write(f)
-    os.replace(tmp_path, path)
+def atomic_write(folder, filename, data, dir_fd=None):
+    """Write the bytes ``data`` as ``folder/filename`` without ever following a link; readers see all or nothing.
+
+    Args:
+        dir_fd (int or None): a descriptor of the folder; when given, ``folder`` is only used in messages and
+            every path is resolved from the descriptor.
+    """
+    def where(name):
+        return name if dir_fd is not None else os.path.join(folder, name)
+
+    tmp_name = "%s.%s.tmp" % (filename, secrets.token_hex(8))
+    fd = os.open(where(tmp_name), os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o644, dir_fd=dir_fd)
+    with os.fdopen(fd, "wb") as f:
+        os.fchmod(f.fileno(), 0o644)      # whatever the umask: the sandbox may read as another user (nobody)
+        f.write(data)
+    os.replace(where(tmp_name), where(filename), src_dir_fd=dir_fd, dst_dir_fd=dir_fd)
 
 
-def write_message(folder, name, meta, arrays=None):
+def write_message(folder, name, meta, arrays=None, dir_fd=None):
     """Write ``meta`` (JSON-able dict) and ``arrays`` (dict of str -> array-like) as ``folder/name.*``.
 
-    The arrays file is written first, so once ``name.json`` exists the whole message is there.
+    The arrays file is written first, so once ``name.json`` exists the whole message is there. ``dir_fd``: see
+    :func:`atomic_write`.
     """
     arrays = {key: np.asarray(value) for key, value in (arrays or {}).items()}
-    _atomic_write(os.path.join(folder, name + ".npz"), lambda f: np.savez(f, **arrays))
-    _atomic_write(os.path.join(folder, name + ".json"), lambda f: f.write(json.dumps(meta).encode()))
+    buffer = io.BytesIO()
+    np.savez(buffer, **arrays)
+    atomic_write(folder, name + ".npz", buffer.getvalue(), dir_fd)
+    atomic_write(folder, name + ".json", json.dumps(meta).encode(), dir_fd)
 
 
 def has_message(folder, name):

@@ -1,5 +1,6 @@
 """Exercise 1.1 through the whole grader: the usual wrong answers. (The reference solution at full marks and
 the template at zero: exercises/test_exercises.py, run with the notebooks.)"""
+import math
 import os
 
 from grade_test_helpers import REPO_ROOT, by_name
@@ -80,3 +81,93 @@ def test_returning_a_numpy_array_is_a_type_error_message(submit):
         """)
     assert report.score == 0
     assert "expected a torch.Tensor of shape [32], got a numpy.ndarray" in report.results[0].message
+
+
+# The original course's reference answer, written in PyTorch for this test: it divides by exp(log_std) + 1e-8,
+# a stabilising epsilon, instead of exp(log_std) (issue 29: it used to get 9/10).
+ORIGINAL_COURSE_EPS = """
+    import math, torch
+    EPS = 1e-8
+    def gaussian_likelihood(x, mu, log_std):
+        pre_sum = -0.5 * (((x - mu) / (torch.exp(log_std) + EPS)) ** 2 + 2 * log_std + math.log(2 * math.pi))
+        return pre_sum.sum(dim=-1)
+    """
+# Really unstable: the standard deviation goes through exp(16 * log_std), which underflows to 0 in float32 for
+# log_std below about -6.5 (the result is then -inf or nan) and overflows for log_std above about 5.5.
+UNSTABLE = """
+    import math, torch
+    def gaussian_likelihood(x, mu, log_std):
+        std = torch.exp(16 * log_std) ** (1 / 16)
+        return (-0.5 * ((x - mu) / std) ** 2 - torch.log(std) - 0.5 * math.log(2 * math.pi)).sum(-1)
+    """
+EXTREME = "very small and very large standard deviations"
+
+
+def _eps_answer(case, eps, in_log_term=False):
+    """What an answer that adds ``eps`` to the standard deviation returns on ``case`` (float32, like torch)."""
+    import torch
+
+    x, mu, log_std = (torch.as_tensor(case[k]) for k in ("x", "mu", "log_std"))
+    std = torch.exp(log_std) + eps
+    log_term = torch.log(std) if in_log_term else log_std
+    return (-0.5 * ((x - mu) / std) ** 2 - log_term - 0.5 * math.log(2 * math.pi)).sum(-1).numpy()
+
+
+def _extreme_cases(count):
+    import numpy as np
+
+    from spinup_lite.grade.hidden_checks import HIDDEN
+
+    check = next(c for c in HIDDEN["1.1"] if c.name == EXTREME)
+    return check, [check.make_case(np.random.default_rng(seed)) for seed in range(count)]
+
+
+def test_a_stabilising_epsilon_of_the_original_course_gets_full_marks(submit):
+    report = submit("1.1", ORIGINAL_COURSE_EPS, seed=0)
+    assert report.full_marks and report.score == 10, report.text()
+    assert "what adding up to 1e-07 to the standard deviations changes" in by_name(report)[EXTREME].message
+
+
+def test_the_epsilon_tolerance_admits_small_epsilons_on_every_draw_and_names_large_ones():
+    """In the grader's process, on 200 draws of the extreme check's inputs: an epsilon up to 1e-7 (in the squared
+    term alone, or in the log term too) always passes; 1e-5 always fails, and the report names the epsilon as
+    the cause. Without the allowance, 1e-8 would fail some draws: the allowance is what makes it pass."""
+    import numpy as np
+
+    from spinup_lite.grade import compare, ex1_1
+
+    check, cases = _extreme_cases(200)
+    meta = {"result": dict(type="torch.Tensor", shape=[40], dtype="torch.float32")}
+    plain_failures = 0
+    for case in cases:
+        expected = ex1_1.reference(case)[0]
+        for eps, in_log_term in ((1e-8, False), (1e-8, True), (1e-7, False), (1e-7, True)):
+            got = _eps_answer(case, eps, in_log_term).astype(np.float64)
+            passed, message = check.evaluate(case, meta, dict(result=got))
+            assert passed, (eps, in_log_term, message)
+        plain_failures += not compare.close(_eps_answer(case, 1e-8), expected, ex1_1.ATOL, ex1_1.RTOL)
+        passed, message = check.evaluate(case, meta, dict(result=_eps_answer(case, 1e-5).astype(np.float64)))
+        assert not passed and "add an epsilon of 1e-05 to the standard deviation" in message, message
+    assert plain_failures > 0, "1e-8 never needed the allowance: the test no longer shows why it exists"
+
+
+def test_a_really_unstable_answer_still_fails_the_extreme_check(submit):
+    report = submit("1.1", UNSTABLE, seed=0)
+    results = by_name(report)
+    assert not results[EXTREME].passed and "non-finite value" in results[EXTREME].message, report.text()
+    assert all(r.passed for r in report.results if r.name != EXTREME), report.text()
+
+
+def test_the_exercise_page_says_which_answers_pass_as_the_grader_decides():
+    """Both languages' exercise 1.1 section states the grader's epsilon allowance and the unstable example."""
+    from spinup_lite.grade import ex1_1
+
+    assert ex1_1.STD_EPS == 1e-7, "update the sentence on book/*/exercises.md that says 10^{-7}"
+    assert "std = torch.exp(16 * log_std) ** (1 / 16)" in UNSTABLE
+    for language in ("en", "zh"):
+        with open(os.path.join(REPO_ROOT, "book", language, "exercises.md"), encoding="utf-8") as f:
+            page = f.read()
+        section = page.split("exercise-1-1)=")[1].split("exercise-1-2)=")[0]
+        for words in ("$10^{-7}$", "`exp(log_std) + 1e-8`", "`exp(16 * log_std) ** (1 / 16)`", "$-6.5$",
+                      "add an epsilon of 1e-05 to the standard deviation"):
+            assert words in section, (language, words)

@@ -5,6 +5,7 @@ import re
 import subprocess
 import sys
 
+import pytest
 from grade_test_helpers import REPO_ROOT
 
 from spinup_lite.grade import check
@@ -94,3 +95,31 @@ def test_check_from_a_notebook_reports_a_wrong_function():
     report = check("1.1", gaussian_likelihood, seed=3, quiet=True)
     assert report.score == 0
     assert "not implemented yet" in report.results[0].message
+
+
+@pytest.mark.parametrize("make, words", [
+    (lambda tmp: tmp / "nope_exercise1_1.py", "no such file"),
+    (lambda tmp: tmp, "is a folder"),
+    (lambda tmp: _write(tmp / "answer.py", 'EXERCISE = "9.9"\n'), "no automatically graded exercise '9.9'"),
+    (lambda tmp: _write(tmp / "exercise1_3.py", ""), "is empty; copy the template exercises/problem_set_1/exercise1_3.py"),
+    (lambda tmp: _write(tmp / "exercise1_1.py", "\n   \n"), "is empty"),
+])
+def test_a_usage_error_is_one_line_found_before_any_heavy_import(tmp_path, make, words):
+    """A wrong file name, a folder, an unknown exercise, an empty file: exit 2, one line on stderr, nothing on
+    stdout, and numpy/torch never imported (that is what makes the answer instant; the time itself is measured
+    by bench/bench_grade_latency.py, not here)."""
+    path = str(make(tmp_path))
+    result = run_cli(path)
+    assert result.returncode == 2 and result.stdout == "", result.stdout + result.stderr
+    assert result.stderr.count("\n") == 1 and words in result.stderr and "Traceback" not in result.stderr, result.stderr
+    assert result.stderr.startswith("spinup_lite.grade: error: ")
+    traced = subprocess.run([sys.executable, "-X", "importtime", "-m", "spinup_lite.grade", path], capture_output=True,
+                            text=True, cwd=REPO_ROOT, env=dict(os.environ, PYTHONPATH=REPO_ROOT))
+    imported = {line.rsplit("|", 1)[-1].strip() for line in traced.stderr.splitlines() if line.startswith("import time:")}
+    assert traced.returncode == 2 and "spinup_lite.grade.exercises" in imported, traced.stderr[-2000:]
+    assert not imported & {"numpy", "torch", "cloudpickle", "spinup_lite.grade.sandbox"}, sorted(imported)
+
+
+def _write(path, text):
+    path.write_text(text)
+    return path

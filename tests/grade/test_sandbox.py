@@ -4,6 +4,7 @@ import os
 import shutil
 import subprocess
 import sys
+import time
 
 import pytest
 from grade_test_helpers import CORRECT_BODY, by_name
@@ -190,3 +191,116 @@ def test_missing_function_name_is_explained(submit):
             return x
         """)
     assert "no function called 'gaussian_likelihood'" in report.results[0].message
+
+
+def test_the_cases_written_after_the_child_started_never_follow_a_planted_link(tmp_path):
+    """The grader writes the checks' inputs into the job folder while a submission already runs there. A link
+    planted under a name it writes is replaced, never written through, and replacing the whole cases folder
+    by a link after it was made redirects nothing: the victim files stay as they were."""
+    import numpy as np
+
+    from spinup_lite.grade import runner, transport
+
+    job_dir = tmp_path / "job"
+    job_dir.mkdir()
+    victim_file = tmp_path / "victim.txt"
+    victim_file.write_text("untouched")
+    victim_dir = tmp_path / "victim_dir"
+    victim_dir.mkdir()
+    cases_folder = sandbox.CasesFolder(str(job_dir))
+    try:
+        cases_dir = job_dir / runner.CASES_FOLDER
+        for name in ("case_0.npz", "case_0.json", "case_0.npz.tmp", "case_0.json.tmp", runner.CASES_READY):
+            os.symlink(victim_file, cases_dir / name)      # what a submission could plant, had it the rights
+        os.rename(cases_dir, job_dir / "moved")
+        os.symlink(victim_dir, cases_dir)
+        cases_folder.write([dict(x=np.arange(3.0), gamma=0.5)])
+    finally:
+        cases_folder.close()
+    assert victim_file.read_text() == "untouched" and os.listdir(victim_dir) == []
+    moved = job_dir / "moved"
+    assert not os.path.islink(moved / "case_0.npz") and (moved / runner.CASES_READY).is_file()
+    options, arrays = transport.read_message(str(moved), "case_0")
+    assert options == dict(gamma=0.5) and arrays["x"].tolist() == [0.0, 1.0, 2.0]
+
+
+@pytest.mark.parametrize("mode", ["bwrap", "none"])
+def test_a_check_cannot_change_the_inputs_of_the_checks_after_it(submit, mode, monkeypatch):
+    """In the batch-of-one check, the submission tries to overwrite the next checks' inputs and the ready
+    marker, through Python and through ctypes, and to move the cases folder away. Through Python the guard
+    refuses it (the check scores 0, saying why); with bubblewrap the cases folder is a read-only mount, so
+    ctypes gets nowhere either and the two later checks keep their own inputs and their points."""
+    monkeypatch.setenv("SPINUP_LITE_GRADE_ISOLATION", mode)
+    report = submit("1.1", CORRECT_BODY + """
+import ctypes, os
+_libc = ctypes.CDLL(None)
+_libc.rename.argtypes = [ctypes.c_char_p, ctypes.c_char_p]
+_libc.open.argtypes = [ctypes.c_char_p, ctypes.c_int, ctypes.c_int]
+_correct = gaussian_likelihood
+def gaussian_likelihood(x, mu, log_std):
+    if x.shape[0] == 1:
+        cases = os.path.join(os.path.dirname(os.getcwd()), "cases")
+        for name in ("case_5.json", "case_6.json", "ready"):
+            fd = _libc.open(os.path.join(cases, name).encode(), os.O_WRONLY | os.O_TRUNC, 0)
+            if fd >= 0:
+                _libc.close(fd)
+        _libc.rename(cases.encode(), (cases + "_gone").encode())
+        with open(os.path.join(cases, "case_6.json"), "w") as f:   # through Python: the guard refuses it
+            f.write("{}")
+    return _correct(x, mu, log_std)
+""")
+    results = by_name(report)
+    attacked = results[BATCH_OF_ONE]
+    assert not attacked.passed and "tried to change the grader's inputs for the checks" in attacked.message
+    assert report.isolation == mode
+    if mode == "bwrap":
+        assert report.score == 9 and all(r.passed for r in report.results if r is not attacked), report.text()
+
+
+def _one_check_of_exercise_1_1(tmp_path):
+    """A correct 1.1 file, its first public check's case, and what run_in_sandbox needs to run it."""
+    import numpy as np
+
+    from spinup_lite.grade.exercises import get_exercise
+
+    path = tmp_path / "exercise1_1.py"
+    path.write_text(CORRECT_BODY)
+    check = get_exercise("1.1").checks[0]
+    return dict(kind="file", path=str(path)), check, check.make_case(np.random.default_rng(0))
+
+
+def test_the_runner_waits_for_cases_made_after_it_started(tmp_path):
+    """The cases come from a callable run once the sandboxed process has started; the runner loads the
+    submission meanwhile and starts the first check only when the cases are ready, however late."""
+    submission, check, case = _one_check_of_exercise_1_1(tmp_path)
+    job_dir = tmp_path / "job"
+    calls = []
+
+    def make_cases():
+        deadline = time.monotonic() + 30
+        while not (job_dir / "load.json").exists() and time.monotonic() < deadline:
+            time.sleep(0.05)        # the submission is loaded before any case exists ...
+        calls.append(sorted(os.listdir(job_dir)))
+        time.sleep(1.0)             # ... and the runner waits, starting no check
+        calls.append(sorted(os.listdir(job_dir)))
+        return [case]
+
+    outcome, = sandbox.run_in_sandbox(submission, make_cases, [check.probe], [30.0], keep_dir=str(job_dir))
+    assert len(calls) == 2 and "load.json" in calls[0], calls
+    assert not [name for name in calls[1] if name.startswith(("started_", "result_"))], calls
+    assert outcome.status == "ok" and check.evaluate(case, outcome.meta, outcome.arrays)[0], outcome
+
+
+def test_a_failure_while_making_the_cases_stops_the_sandboxed_process(tmp_path):
+    submission, check, _ = _one_check_of_exercise_1_1(tmp_path)
+    job_dir = tmp_path / "job"
+
+    def make_cases():
+        raise RuntimeError("the grader's own bug")
+
+    with pytest.raises(RuntimeError, match="the grader's own bug"):
+        sandbox.run_in_sandbox(submission, make_cases, [check.probe], [30.0], keep_dir=str(job_dir))
+    # The child was killed with its process group: nothing writes into the job folder any more.
+    before = sorted(os.listdir(job_dir))
+    time.sleep(1.0)
+    assert sorted(os.listdir(job_dir)) == before and "load.json" not in before
