@@ -1,7 +1,10 @@
 """Exercise 1.1, Gaussian log-likelihood: inputs, reference and evaluation (run in the grader process).
 
-The reference is ``torch.distributions.Normal`` in float64. The known mistakes below are the ones students
-make most often; when a wrong answer matches one exactly, the report says which.
+The reference is the closed form in float64 with numpy (the log-density and its gradients with respect to
+``mu`` and ``log_std``; ``tests/grade/test_exercise1_1.py`` checks it against ``torch.distributions.Normal``
+and autograd), so grading exercise 1.1 never imports torch in the grader's process: only the sandboxed process
+running the submission does. The known mistakes below are the ones students make most often; when a wrong
+answer matches one exactly, the report says which.
 
 A small stabilising epsilon added to the standard deviation is a legitimate answer: the original Spinning Up
 solution divides by ``exp(log_std) + 1e-8``. Replacing ``std`` by ``std + eps`` changes each dimension's term
@@ -14,8 +17,6 @@ term, in the log term or in both. A larger one fails that check, and the report 
 import math
 
 import numpy as np
-import torch
-from torch.distributions import Normal
 
 from spinup_lite.grade import compare
 
@@ -45,20 +46,27 @@ def make_case(rng, batch, dim, log_std_low=-1.0, log_std_high=0.5, log_std_shape
                 gradients=gradients)
 
 
-def reference(case):
-    """Log-likelihoods ``[batch]`` and their gradients, in float64."""
-    x = torch.as_tensor(case["x"], dtype=torch.float64)
-    mu = torch.tensor(case["mu"], dtype=torch.float64, requires_grad=True)
-    log_std = torch.tensor(case["log_std"], dtype=torch.float64, requires_grad=True)
-    logp = Normal(mu, torch.exp(log_std)).log_prob(x).sum(dim=-1)
-    grad_mu, grad_log_std = torch.autograd.grad(logp.sum(), [mu, log_std])
-    return logp.detach().numpy(), grad_mu.numpy(), grad_log_std.numpy()
-
-
 def _float64(case):
     """``x, mu, log_std`` in float64, ``log_std`` broadcast to the shape of ``x``."""
     x, mu = case["x"].astype(np.float64), case["mu"].astype(np.float64)
     return x, mu, np.broadcast_to(case["log_std"].astype(np.float64), x.shape)
+
+
+def reference(case):
+    """Log-likelihoods ``[batch]`` and the gradients of their sum with respect to ``mu`` (``[batch, dim]``) and
+    ``log_std`` (its own shape), in float64.
+
+    Per dimension, with ``z = (x - mu) / std``: ``log p = -z**2 / 2 - log_std - log(2 pi) / 2``, so
+    ``d log p / d mu = z / std`` and ``d log p / d log_std = z**2 - 1``. A ``log_std`` of shape ``[dim]`` is
+    shared by the whole batch, so its gradient is summed over the batch.
+    """
+    x, mu, log_std = _float64(case)
+    std = np.exp(log_std)
+    z = (x - mu) / std
+    logp = (-0.5 * z ** 2 - log_std - 0.5 * math.log(2 * math.pi)).sum(-1)
+    grad_log_std = z ** 2 - 1.0
+    shared_axes = tuple(range(grad_log_std.ndim - np.ndim(case["log_std"])))
+    return logp, z / std, grad_log_std.sum(axis=shared_axes)
 
 
 def epsilon_slack(case):

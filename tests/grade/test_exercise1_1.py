@@ -171,3 +171,41 @@ def test_the_exercise_page_says_which_answers_pass_as_the_grader_decides():
         for words in ("$10^{-7}$", "`exp(log_std) + 1e-8`", "`exp(16 * log_std) ** (1 / 16)`", "$-6.5$",
                       "add an epsilon of 1e-05 to the standard deviation"):
             assert words in section, (language, words)
+
+
+def test_the_closed_form_reference_is_torchs_normal_with_autograd():
+    """The grader's numpy reference (values and both gradients) equals torch.distributions.Normal in float64
+    with autograd, on every check's inputs, for log_std of shape [batch, dim] and [dim]."""
+    import numpy as np
+    import torch
+
+    from spinup_lite.grade import ex1_1
+    from spinup_lite.grade.exercises import get_exercise
+
+    for seed in range(5):
+        for check in get_exercise("1.1").checks:
+            case = check.make_case(np.random.default_rng(seed))
+            x = torch.as_tensor(case["x"], dtype=torch.float64)
+            mu = torch.tensor(case["mu"], dtype=torch.float64, requires_grad=True)
+            log_std = torch.tensor(case["log_std"], dtype=torch.float64, requires_grad=True)
+            logp = torch.distributions.Normal(mu, torch.exp(log_std)).log_prob(x).sum(dim=-1)
+            grads = torch.autograd.grad(logp.sum(), [mu, log_std])
+            ours = ex1_1.reference(case)
+            for theirs, mine in zip([logp.detach()] + list(grads), ours):
+                assert mine.shape == tuple(theirs.shape)
+                np.testing.assert_allclose(mine, theirs.numpy(), rtol=1e-12, atol=1e-12)
+
+
+def test_grading_exercise_1_1_imports_no_torch_in_the_graders_process(tmp_path):
+    """Only the sandboxed process imports torch for exercise 1.1 (that is much of why a grade comes back fast)."""
+    import subprocess
+    import sys
+
+    probe = ("import sys; from spinup_lite.grade import grade_file; "
+             "report = grade_file(sys.argv[1], seed=0); "
+             "assert report.full_marks, report.text(); "
+             "assert 'torch' not in sys.modules, 'the grader imported torch'")
+    result = subprocess.run([sys.executable, "-c", probe, os.path.join(REPO_ROOT, "solutions", "problem_set_1",
+                                                                       "exercise1_1.py")],
+                            capture_output=True, text=True, env=dict(os.environ, PYTHONPATH=REPO_ROOT))
+    assert result.returncode == 0, result.stdout + result.stderr
