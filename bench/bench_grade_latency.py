@@ -1,7 +1,8 @@
 """How long the autograder takes to answer, from the command line, as a student sees it.
 
 What is measured: the wall-clock time of ``python -m spinup_lite.grade FILE`` from start to exit (interpreter
-start, the grader's imports, the sandboxed interpreter, every check, the report), ``--repeats`` times each,
+start, the grader's imports, the sandboxed interpreter, every check, the report), and the CPU time of that
+command and every process under it (on a busy machine the CPU time is the steadier number), ``--repeats`` times each,
 interleaved (one round of every case, then the next round), so that a change in the machine's load hits every
 case alike. The median and the range are printed. The cases:
 
@@ -26,6 +27,7 @@ one line for a usage error).
 """
 import argparse
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -54,19 +56,23 @@ def cases(scratch, root):
 
 
 def run_once(root, args, expected_code):
-    """``(seconds, problem)``: problem is None when the grader answered as expected, else what went wrong."""
+    """``(wall seconds, CPU seconds, problem)``: problem is None when the grader answered as expected, else what
+    went wrong. The CPU time counts the command and every process under it that was waited for (the sandbox)."""
     env = dict(os.environ, PYTHONPATH=root)
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     started = time.perf_counter()
     result = subprocess.run([sys.executable, "-m", "spinup_lite.grade"] + args, capture_output=True, text=True,
                             cwd=root, env=env)
     elapsed = time.perf_counter() - started
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     problem = None
     if result.returncode != expected_code:
         problem = "exited %d, expected %d: %s" % (result.returncode, expected_code,
                                                   (result.stderr or result.stdout).strip()[-300:])
     elif expected_code == 2 and len(result.stderr.strip().splitlines()) != 1:
         problem = "a usage error printed more than one line: " + result.stderr
-    return elapsed, problem
+    return elapsed, cpu, problem
 
 
 def main():
@@ -80,18 +86,23 @@ def main():
         chosen = [(root, name, grade_args, code) for root in roots for name, grade_args, code in cases(scratch, root)
                   if not args.only or name in args.only]
         times = {(root, name): [] for root, name, _, _ in chosen}
+        cpu_times = {key: [] for key in times}
         problems = {}
+        load_before = os.getloadavg()[0]
         for _ in range(args.repeats):
             for name in dict.fromkeys(name for _, name, _, _ in chosen):     # each case in every checkout in turn
                 for root, _, grade_args, code in [c for c in chosen if c[1] == name]:
-                    elapsed, problem = run_once(root, grade_args, code)
+                    elapsed, cpu, problem = run_once(root, grade_args, code)
                     times[root, name].append(elapsed)
+                    cpu_times[root, name].append(cpu)
                     if problem:
                         problems[root, name] = problem
-    print("%-24s %8s %8s %8s  %s" % ("case", "median", "min", "max", "checkout"))
+    print("load average (1 min): %.1f before, %.1f after" % (load_before, os.getloadavg()[0]))
+    print("%-24s %8s %8s %8s %9s  %s" % ("case", "median", "min", "max", "CPU med.", "checkout"))
     for (root, name), values in times.items():
-        print("%-24s %7.2fs %7.2fs %7.2fs  %s%s" % (name, statistics.median(values), min(values), max(values), root,
-                                                    "  (NOT AS EXPECTED)" if (root, name) in problems else ""))
+        print("%-24s %7.2fs %7.2fs %7.2fs %8.2fs  %s%s" % (
+            name, statistics.median(values), min(values), max(values), statistics.median(cpu_times[root, name]),
+            root, "  (NOT AS EXPECTED)" if (root, name) in problems else ""))
     for (root, name), problem in problems.items():
         print("%s in %s: %s" % (name, root, problem), file=sys.stderr)
     return 1 if problems else 0
