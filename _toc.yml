@@ -23,6 +23,7 @@ parts:
       - file: book/en/vpg
       - file: book/en/trpo
       - file: book/en/ppo
+      - file: book/en/dqn
       - file: book/en/ddpg
       - file: book/en/td3
       - file: book/en/sac
@@ -39,6 +40,7 @@ parts:
       - file: book/en/plotter
       - file: book/en/parallel
       - file: book/en/run_utils
+      - file: book/en/execution_report
   - caption: Extra material
     chapters:
       - file: book/en/extra_pg_proof1
@@ -62,6 +64,7 @@ parts:
       - file: book/zh/vpg
       - file: book/zh/trpo
       - file: book/zh/ppo
+      - file: book/zh/dqn
       - file: book/zh/ddpg
       - file: book/zh/td3
       - file: book/zh/sac
@@ -78,6 +81,7 @@ parts:
       - file: book/zh/plotter
       - file: book/zh/parallel
       - file: book/zh/run_utils
+      - file: book/zh/execution_report
   - caption: 附加材料
     chapters:
       - file: book/zh/extra_pg_proof1

@@ -195,9 +195,8 @@ def test_checkpoint_write_is_atomic(tmp_path, monkeypatch):
     logger = EpochLogger(output_dir=str(tmp_path))
     logger.save_checkpoint(dict(epoch=0))
 
-    def crash(obj, path):
-        with open(path, "wb") as f:
-            f.write(b"half a file")
+    def crash(obj, file):   # torch.save writes into the open tmp file
+        file.write(b"half a file")
         raise KeyboardInterrupt
 
     monkeypatch.setattr(torch, "save", crash)
@@ -206,6 +205,7 @@ def test_checkpoint_write_is_atomic(tmp_path, monkeypatch):
     monkeypatch.undo()
     state = torch.load(os.path.join(tmp_path, "pyt_save", "checkpoint.pt"), weights_only=True)
     assert state["epoch"] == 0
+    assert not os.path.exists(os.path.join(tmp_path, "pyt_save", "checkpoint.pt.tmp"))   # not left behind
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -225,8 +225,7 @@ def test_resume_drops_a_row_cut_short_and_keeps_exactly_the_checkpointed_epochs(
     logger = EpochLogger(output_dir=str(tmp_path))
     log_epochs(logger, 12)
     logger.save_checkpoint(dict(epoch=11))
-    logger.output_file.write(fragment)
-    logger.output_file.flush()
+    logger.output_file.write(fragment.encode())   # the file is binary and unbuffered
 
     resumed = EpochLogger(output_dir=str(tmp_path), resume=True)
     assert resumed.load_checkpoint()["epoch"] == 11
