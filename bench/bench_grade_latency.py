@@ -1,8 +1,9 @@
 """How long the autograder takes to answer, from the command line, as a student sees it.
 
 What is measured: the wall-clock time of ``python -m spinup_lite.grade FILE`` from start to exit (interpreter
-start, the grader's imports, the sandboxed interpreter, every check, the report), and the CPU time of that
-command and every process under it (on a busy machine the CPU time is the steadier number), ``--repeats`` times each,
+start, the grader's imports, the sandboxed interpreter, every check, the report), and the CPU time of the
+grader's own process (what ``getrusage`` reports for the command; the sandboxed interpreter's CPU is not in it,
+since its processes are killed with their group rather than waited for), ``--repeats`` times each,
 interleaved (one round of every case, then the next round), so that a change in the machine's load hits every
 case alike. The median and the range are printed. The cases:
 
@@ -57,7 +58,7 @@ def cases(scratch, root):
 
 def run_once(root, args, expected_code):
     """``(wall seconds, CPU seconds, problem)``: problem is None when the grader answered as expected, else what
-    went wrong. The CPU time counts the command and every process under it that was waited for (the sandbox)."""
+    went wrong. The CPU time is the grader process's (and any child it waited for), not the sandbox's."""
     env = dict(os.environ, PYTHONPATH=root)
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     started = time.perf_counter()
