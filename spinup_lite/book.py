@@ -168,7 +168,7 @@ class _Tee(io.TextIOBase):
             stream.flush()
 
 
-def train_once(name: str, train: Callable, env_id: str, quiet: bool = False, **kwargs) -> Path:
+def train_once(name: str, train: Callable, env_id: str, quiet: bool = False, bugs: tuple = (), **kwargs) -> Path:
     """Run ``train(lambda: gym.make(env_id), logger_kwargs=..., **kwargs)`` once and return its run folder.
 
     Args:
@@ -176,6 +176,8 @@ def train_once(name: str, train: Callable, env_id: str, quiet: bool = False, **k
         train: a training function of ``spinup_lite`` (``ppo``, ``sac``, ...).
         env_id: a Gymnasium id, e.g. ``"CartPole-v1"``.
         quiet: do not print the training log (it is still saved as ``stdout.txt`` in the run folder).
+        bugs: names of bug switches of :mod:`spinup_lite.debug.bugs` to turn on for this run (the debugging
+            atlas's runs); they are part of the run's key, so a bugged and a healthy run are never mixed up.
         **kwargs: the training function's arguments (``epochs``, ``seed``, ``ac_kwargs``, ...).
 
     The run is reused when a finished run of the same call (same function, environment and arguments)
@@ -185,9 +187,14 @@ def train_once(name: str, train: Callable, env_id: str, quiet: bool = False, **k
     import gymnasium as gym
     import torch
 
+    from spinup_lite.debug import bugs as bug_switches
+
+    bugs = sorted(bug_switches.check_names(bugs))   # a misspelt name fails here, before anything trains
     call = {"train": f"{train.__module__}.{train.__qualname__}", "env_id": env_id,
             "kwargs": {key: repr(value) for key, value in sorted(kwargs.items())},
             "code": _package_fingerprint()}
+    if bugs:
+        call["bugs"] = bugs   # only when set: the keys of the book's existing (healthy) runs stay as they were
     key = hashlib.sha256(json.dumps(call, sort_keys=True).encode()).hexdigest()
     run_dir = _runs_dir() / name
     run_dir.parent.mkdir(parents=True, exist_ok=True)
@@ -206,7 +213,7 @@ def train_once(name: str, train: Callable, env_id: str, quiet: bool = False, **k
             threads = torch.get_num_threads()
             torch.set_num_threads(1)  # the page's networks are small: one thread is faster and steadier
             try:
-                with contextlib.redirect_stdout(out):
+                with contextlib.redirect_stdout(out), bug_switches.switched_on(*bugs):
                     train(lambda: gym.make(env_id),
                           logger_kwargs=dict(output_dir=str(run_dir), exp_name=name), **kwargs)
             finally:

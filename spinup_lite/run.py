@@ -20,6 +20,7 @@ import re
 import sys
 
 import spinup_lite
+from spinup_lite.debug import bugs
 from spinup_lite.utils.errors import UserError
 from spinup_lite.utils.run_lock import check_not_locked
 from spinup_lite.utils.run_utils import ExperimentFailed, ExperimentGrid, call_experiment, read_launch_file
@@ -386,6 +387,7 @@ def run_subcommand(name, argv):
 
 
 def _dispatch(argv):
+    bugs.from_environment()   # a misspelt SPINUP_LITE_BUGS stops here, before any run starts
     if not argv or argv[0] in ("-h", "--help", "help"):
         print(USAGE.format(algos=", ".join(ALGORITHMS), parallel=", ".join(PARALLEL_ALGORITHMS)), end="")
         return 0

@@ -29,12 +29,11 @@ differs.
 import contextlib
 import time
 
-import os
-
 import numpy as np
 import torch
 from gymnasium import spaces
 
+from spinup_lite.debug import bugs
 from spinup_lite.utils import parallel
 from spinup_lite.utils.errors import UserError
 
@@ -188,6 +187,8 @@ def polyak_update(params, targ_params, polyak):
     ``polyak * p_targ + (1 - polyak) * p``. A Python loop over the parameters would launch two small kernels
     per tensor: about 5x slower for SAC's networks.
     """
+    if bugs.on("target_network_frozen"):
+        return   # debugging atlas: off by default
     with torch.no_grad():
         torch._foreach_lerp_(targ_params, params, 1 - polyak)
 
@@ -252,9 +253,10 @@ def check_batch_shapes(data, **values):
         **values: name -> tensor, named as in the loss, e.g. ``q=q, q_pi_targ=q_pi_targ``.
 
     ``SPINUP_LITE_SHAPE_CHECKS=0`` in the environment turns the check off (exercise 2.2 does, to reproduce
-    the silent bug); nothing else should.
+    the silent bug), and so does the debugging atlas's ``q_not_squeezed`` bug switch
+    (:mod:`spinup_lite.debug.bugs`); nothing else should.
     """
-    if os.environ.get("SPINUP_LITE_SHAPE_CHECKS", "1") == "0":
+    if bugs.shape_checks_off():
         return  # exercise 2.2 switches the guard off to show what the bug does when nothing catches it
     expected = data["rew"].shape
     for name, value in values.items():
@@ -422,7 +424,10 @@ def train_loop(env, test_env, logger, replay_buffer, get_action, update, checkpo
             ep_len += 1
 
             # Only a true terminal state stops bootstrapping; truncation and the max_ep_len cut do not.
-            replay_buffer.store(obs, act, rew, next_obs, terminated)
+            done = terminated
+            done = terminated or truncated or ep_len == max_ep_len if bugs.on("truncation_as_terminal") else done
+            done = False if bugs.on("done_ignored") else done   # debugging atlas: both off by default
+            replay_buffer.store(obs, act, rew, next_obs, done)
             obs = next_obs
 
             episode_over = terminated or truncated or ep_len == max_ep_len

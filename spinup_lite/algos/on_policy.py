@@ -21,6 +21,7 @@ import numpy as np
 import torch
 from gymnasium import spaces
 
+from spinup_lite.debug import bugs
 from spinup_lite.utils import parallel
 from spinup_lite.utils.errors import UserError
 
@@ -133,6 +134,8 @@ class GAEBuffer:
         self.ptr, self.path_start_idx = 0, 0
         adv_mean, adv_std = parallel.statistics_scalar(self.adv_buf)
         adv = (self.adv_buf - adv_mean) / (adv_std + 1e-8)
+        adv = self.adv_buf if bugs.on("advantage_not_normalized") else adv   # debugging atlas: off by default
+        adv = -adv if bugs.on("advantage_sign_flipped") else adv             # debugging atlas: off by default
         data = dict(obs=self.obs_buf, act=self.act_buf, ret=self.ret_buf, adv=adv, logp=self.logp_buf)
         # Copies, so that the next epoch's writes into the buffer cannot change these tensors.
         return {k: torch.tensor(v, dtype=torch.float32) for k, v in data.items()}
@@ -178,6 +181,7 @@ def collect_epoch(env, ac, buf, logger, max_ep_len):
     # One float32 tensor reused for every observation: filling it through a numpy view of the same memory
     # converts the env's float64 observation without allocating a new tensor on each step.
     obs_tensor = torch.zeros(env.observation_space.shape, dtype=torch.float32)
+    obs_tensor = obs_tensor.double() if bugs.on("observations_float64") else obs_tensor   # debugging atlas
     obs_array = obs_tensor.numpy()
     vvals = []
 
@@ -205,7 +209,10 @@ def collect_epoch(env, ac, buf, logger, max_ep_len):
                 vals = ac.v(path_obs)
                 # After a terminal state nothing follows; after a truncation, V(s_T) stands in for the
                 # rewards we did not get to see.
-                last_val = 0.0 if terminated else float(ac.v(obs_tensor))
+                terminal = terminated
+                terminal = episode_over if bugs.on("truncation_as_terminal") else terminal   # debugging atlas
+                terminal = False if bugs.on("done_ignored") else terminal                     # debugging atlas
+                last_val = 0.0 if terminal else float(ac.v(obs_tensor))
             buf.finish_path(vals.numpy(), logps.numpy(), last_val)
             vvals.append(vals.numpy())
             if episode_over:

@@ -93,10 +93,14 @@ def check_arguments(fn, arguments):
             know, are ignored.
 
     Raises:
-        UserError: ``"<fn>: <argument> must be ..., got ..."``.
+        UserError: ``"<fn>: <argument> must be ..., got ..."``, or a ``SPINUP_LITE_BUGS`` that names no
+        bug switch (checked here, before anything is built, rather than at the first hook that reads it).
     """
     import inspect
 
+    from spinup_lite.debug import bugs
+
+    bugs.from_environment()
     parameters = inspect.signature(fn).parameters
     for name, value in arguments.items():
         if name not in parameters:

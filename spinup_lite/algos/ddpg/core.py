@@ -6,6 +6,8 @@ import numpy as np
 import torch
 import torch.nn as nn
 
+from spinup_lite.debug import bugs
+
 
 def mlp(sizes, activation, output_activation=nn.Identity):
     """A stack of linear layers: ``sizes = [in, h1, ..., out]``, ``activation`` between hidden layers."""
@@ -51,7 +53,8 @@ class MLPQFunction(nn.Module):
         against a [batch] target into a [batch, batch] matrix in the loss: the bug of Spinning Up's
         exercise 2.2.
         """
-        return self.q(torch.cat([obs, act], dim=-1)).squeeze(-1)
+        q = self.q(torch.cat([obs, act], dim=-1))
+        return q if bugs.on("q_not_squeezed") else q.squeeze(-1)   # debugging atlas: off by default
 
 
 class MLPActorCritic(nn.Module):

@@ -9,6 +9,7 @@ from torch.optim import Adam
 
 from spinup_lite.algos import on_policy
 from spinup_lite.algos.ppo import core
+from spinup_lite.debug import bugs
 from spinup_lite.utils import checks, parallel
 from spinup_lite.utils.logx import EpochLogger
 
@@ -90,6 +91,7 @@ def ppo(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, step
                        cf=clipped.float().mean().item())
         return loss_pi, pi_info
 
+    pi_lr = pi_lr * 100 if bugs.on("learning_rate_x100") else pi_lr   # debugging atlas: off by default
     pi_optimizer = Adam(ac.pi.parameters(), lr=pi_lr)
     vf_optimizer = Adam(ac.v.parameters(), lr=vf_lr)
 

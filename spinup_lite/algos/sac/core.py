@@ -11,6 +11,7 @@ import torch.nn as nn
 import torch.nn.functional as F
 
 from spinup_lite.algos.ddpg.core import MLPQFunction, mlp
+from spinup_lite.debug import bugs
 
 LOG_STD_MIN, LOG_STD_MAX = -20, 2   # keeps sigma in [2e-9, 7.4]: no overflow, no vanishing density
 _HALF_LOG_2PI = 0.5 * math.log(2 * math.pi)
@@ -57,7 +58,8 @@ class SquashedGaussianMLPActor(nn.Module):
         """
         hidden = self.net(obs)
         mu = self.mu_layer(hidden)
-        log_std = torch.clamp(self.log_std_layer(hidden), LOG_STD_MIN, LOG_STD_MAX)
+        log_std = self.log_std_layer(hidden)
+        log_std = log_std if bugs.on("log_std_unclamped") else torch.clamp(log_std, LOG_STD_MIN, LOG_STD_MAX)
         std = torch.exp(log_std)
 
         eps = torch.zeros_like(mu) if deterministic else torch.randn_like(mu)

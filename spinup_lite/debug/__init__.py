@@ -1,0 +1,1 @@
+"""Tools for seeing what a broken training run looks like (the book's debugging atlas)."""
