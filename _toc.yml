@@ -30,6 +30,7 @@ parts:
   - caption: Resources
     chapters:
       - file: book/en/spinning_up
+      - file: book/en/debugging
       - file: book/en/key_papers
       - file: book/en/exercises
       - file: book/en/solutions
@@ -69,6 +70,7 @@ parts:
   - caption: 资源
     chapters:
       - file: book/zh/spinning_up
+      - file: book/zh/debugging
       - file: book/zh/key_papers
       - file: book/zh/exercises
       - file: book/zh/solutions

@@ -1,6 +1,7 @@
 """The debugging atlas's bug-signature runs (committed under book/data/debugging/).
 
     python bench/debugging_runs.py            # every run that is not finished yet (about 30 min on one core)
+    python bench/debugging_runs.py --seeds 0 10   # also seed 10 for SAC (about 20 min more)
     python bench/debugging_runs.py --list     # the runs and their settings
 
 Each run trains a healthy algorithm with exactly one bug switch of :mod:`spinup_lite.debug.bugs` turned on
@@ -11,7 +12,8 @@ Each run trains a healthy algorithm with exactly one bug switch of :mod:`spinup_
   actions for the first 2000 steps, updates from step 1000, episodes cut at 200 steps (so that the
   time-limit bug has cuts to get wrong), 3 test episodes per epoch.
 
-Seeds 0 and 10. A run goes to ``book/data/debugging/NAME/NAME_sSEED`` and keeps only ``progress.txt``,
+Seeds 0 and 10 for PPO; seed 0 only for SAC, whose runs cost about ten times as much on a shared two-core
+machine (``--seeds 0 10`` adds more). A run goes to ``book/data/debugging/NAME/NAME_sSEED`` and keeps only ``progress.txt``,
 ``config.json`` and ``bug.json`` (the switch it ran with); a finished run (one progress row per epoch) is
 skipped, so the script can be stopped and started again.
 """
@@ -25,7 +27,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
 DATA_DIR = os.path.join(REPO, "book", "data", "debugging")
 KEEP = ("progress.txt", "config.json", "bug.json")
-SEEDS = (0, 10)
+SEEDS = {"ppo": (0, 10), "sac": (0,)}   # algorithm -> seeds of the committed runs
 
 ON_POLICY = dict(algo="ppo", env_id="CartPole-v1", kwargs=dict(steps_per_epoch=2000, epochs=15))
 OFF_POLICY = dict(algo="sac", env_id="InvertedPendulum-v5",
@@ -92,6 +94,7 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--list", action="store_true", help="print the runs and stop")
     parser.add_argument("--only", nargs="*", default=None, help="run only these names")
+    parser.add_argument("--seeds", nargs="*", type=int, default=None, help="these seeds for every run")
     args = parser.parse_args(argv)
     if args.list:
         for name, (family, bug) in RUNS.items():
@@ -99,9 +102,10 @@ def main(argv=None):
         return 0
     import torch
     torch.set_num_threads(1)
-    for seed in SEEDS:
-        for name in RUNS:
-            if args.only is None or name in args.only:
+    for seed in sorted({seed for seeds in SEEDS.values() for seed in seeds} | set(args.seeds or ())):
+        for name, (family, _) in RUNS.items():
+            seeds = args.seeds if args.seeds is not None else SEEDS[family["algo"]]
+            if seed in seeds and (args.only is None or name in args.only):
                 train(name, seed)
     return 0
 
