@@ -58,6 +58,6 @@ def load_signature(data_dir, name):
         with open(os.path.join(run_dir, "config.json")) as f:
             epochs = int(json.load(f)["epochs"])
         columns = read_progress_columns(os.path.join(run_dir, "progress.txt"))
-        if len(columns["Epoch"]) >= epochs:
+        if len(columns.get("Epoch", ())) >= epochs:   # an empty file has no header yet
             runs.append((int(run[len(prefix):]), bug, columns))
     return sorted(runs, key=lambda run: run[0])
