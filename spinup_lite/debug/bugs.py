@@ -42,22 +42,24 @@ from spinup_lite.utils.errors import UserError
 
 ENV_VARIABLE = "SPINUP_LITE_BUGS"
 
-# name -> (what goes wrong, the one-line fix). The order is the atlas's.
+# name -> (what goes wrong, the line that fixes it, as code). The order is the atlas's.
 BUGS = {
-    "advantage_sign_flipped": ("the policy gradient uses -A instead of A", "use adv, not -adv"),
+    "advantage_sign_flipped": ("the policy gradient uses -A instead of A", "loss_pi = -(logp * adv).mean()"),
     "advantage_not_normalized": ("advantages reach the loss without being normalised",
                                  "adv = (adv - mean) / (std + 1e-8)"),
-    "learning_rate_x100": ("the policy's learning rate is 100 times too large", "use pi_lr as given"),
-    "truncation_as_terminal": ("a time-limit cut is treated as a terminal state",
-                               "done = terminated (not terminated or truncated)"),
+    "learning_rate_x100": ("the policy's learning rate is 100 times too large",
+                           "pi_optimizer = Adam(ac.pi.parameters(), lr=pi_lr)"),
+    "truncation_as_terminal": ("a time-limit cut is treated as a terminal state", "done = terminated"),
     "done_ignored": ("terminal states are bootstrapped as if the episode went on",
-                     "multiply the bootstrap by (1 - done)"),
+                     "backup = r + gamma * (1 - done) * q_targ"),
     "target_network_frozen": ("the target networks never move from their initial weights",
-                              "call polyak_update after every gradient step"),
+                              "polyak_update(params, targ_params, polyak)"),
     "q_not_squeezed": ("Q-values [B, 1] broadcast against targets [B] into a [B, B] loss",
-                       "q = q_net(...).squeeze(-1)"),
-    "log_std_unclamped": ("SAC's log-std is not clipped", "log_std = torch.clamp(log_std, LOG_STD_MIN, LOG_STD_MAX)"),
-    "observations_float64": ("the networks receive float64 observations", "torch.as_tensor(obs, dtype=torch.float32)"),
+                       "q = q_net(torch.cat([obs, act], dim=-1)).squeeze(-1)"),
+    "log_std_unclamped": ("SAC's log-std is not clipped",
+                          "log_std = torch.clamp(log_std, LOG_STD_MIN, LOG_STD_MAX)"),
+    "observations_float64": ("the networks receive float64 observations",
+                             "obs = torch.as_tensor(obs, dtype=torch.float32)"),
 }
 
 _switched_on = set()       # names enabled from Python (switched_on); the environment variable adds to them
