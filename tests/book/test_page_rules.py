@@ -455,7 +455,7 @@ def test_seed_check():
 # Check yourself
 
 CHECK_YOURSELF_PAGES = ["rl_intro1", "rl_intro2", "rl_intro3", "extra_pg_proof1", "extra_pg_proof2", "vpg", "trpo",
-                        "ppo", "ddpg", "td3", "sac", "benchmarks"]
+                        "ppo", "ddpg", "td3", "sac", "benchmarks", "debugging"]
 CHECK_YOURSELF = {"en": "Check yourself", "zh": "自测"}
 REFERENCES = {"References", "参考", "参考文献"}
 
