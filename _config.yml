@@ -86,6 +86,17 @@ sphinx:
     # The theme's own interface text (search box, buttons, "Contents", previous/next) in Chinese on the
     # pages under book/zh/; the project's one `language` stays English.
     zh_interface: book/_ext
+    # A Chinese page whose English twin's prose changed since its translation: a warning (an error under
+    # -W) naming `python scripts/book/drift.py --renew PAGE`; with SPINUP_LITE_DRAFT=1 a note on the page.
+    translation_drift: book/_ext
+    # book/terminology.md as a glossary: the first use of a term on a page shows, on hover, the term in the
+    # other language and its one-line definition.
+    glossary: book/_ext
+    # The search finds Chinese words too (each run of Chinese characters indexed as overlapping pairs);
+    # registered as the "zh" search language, which html_search_language below selects.
+    bilingual_search: book/_ext
+    # {execution-report}: each chapter's execution time and when it last ran, from the nbval run's records.
+    execution_report: book/_ext
   config:
     # {footcite} makes footnote references that myst-parser does not see defined in the Markdown; it would
     # warn on every citation (undefined keys are still reported, by sphinxcontrib-bibtex). Without the
@@ -100,6 +111,8 @@ sphinx:
     # Markdown that a cell displays (the benchmark page's tables) is parsed as MyST, which has tables;
     # myst-nb's default, CommonMark, has none.
     nb_render_markdown_format: myst
+    # book/_ext/bilingual_search.py: English and Chinese in one index (the interface language stays English).
+    html_search_language: zh
     # Serve MathJax 3 from the build itself (copied from the npm package by scripts/book/fetch_mathjax.sh):
     # the default CDN cannot be reached in CI. Relative to _static/.
     mathjax_path: mathjax/tex-chtml.js
