@@ -22,10 +22,11 @@ The switches (name: the bug; which algorithms read it; the one-line fix):
   (VPG, TRPO, PPO). Fix: ``(adv - mean) / (std + 1e-8)``.
 * ``learning_rate_x100``: the policy's learning rate is 100 times too large (VPG, PPO). Fix: ``pi_lr``.
 * ``truncation_as_terminal``: a time-limit cut is treated like a real end, so nothing is bootstrapped after
-  it (all six algorithms). Fix: ``done = terminated``, not ``terminated or truncated``.
-* ``done_ignored``: real terminal states are bootstrapped as if the episode went on (all six algorithms).
+  it (VPG, TRPO, PPO, DDPG, TD3, SAC). Fix: ``done = terminated``, not ``terminated or truncated``.
+* ``done_ignored``: real terminal states are bootstrapped as if the episode went on (VPG, TRPO, PPO, DDPG, TD3, SAC).
   Fix: multiply the bootstrap by ``(1 - done)``.
-* ``target_network_frozen``: the target networks keep their initial weights (DDPG, TD3, SAC). Fix: call
+* ``target_network_frozen``: the target networks keep their initial weights (DDPG, TD3, SAC, and DQN when it
+  averages with ``polyak``; its periodic hard copy is not hooked). Fix: call
   the polyak update after every gradient step.
 * ``q_not_squeezed``: the Q-networks return ``[B, 1]``, which broadcasts against the ``[B]`` target into a
   ``[B, B]`` loss (DDPG, TD3, SAC): exercise 2.2's bug. It also switches the shape guard off, as
