@@ -39,10 +39,13 @@ if REPO not in sys.path:
     sys.path.insert(0, REPO)   # run from a checkout without installing the package
 
 ENVS = ("HalfCheetah-v5", "Hopper-v5", "Walker2d-v5", "Swimmer-v5", "Ant-v5")
-ON_POLICY, OFF_POLICY = "on_policy", "off_policy"
-FAMILIES = {ON_POLICY: ("vpg", "trpo", "ppo"), OFF_POLICY: ("ddpg", "td3", "sac")}
+# The discrete-control tasks of the RL Zoo's DQN table (the ``zoo`` budget); LunarLander-v3 where the Zoo ran
+# v2, which Gymnasium 1.0 removed (see ZOO_DQN).
+DISCRETE_ENVS = ("CartPole-v1", "Acrobot-v1", "LunarLander-v3", "MountainCar-v0")
+ON_POLICY, OFF_POLICY, DISCRETE = "on_policy", "off_policy", "discrete"
+FAMILIES = {ON_POLICY: ("vpg", "trpo", "ppo"), OFF_POLICY: ("ddpg", "td3", "sac"), DISCRETE: ("dqn",)}
 # The metric each family is judged by, a column of progress.txt.
-METRIC = {ON_POLICY: "AverageEpRet", OFF_POLICY: "AverageTestEpRet"}
+METRIC = {ON_POLICY: "AverageEpRet", OFF_POLICY: "AverageTestEpRet", DISCRETE: "AverageTestEpRet"}
 
 # The benchmark's settings, per family; every other argument keeps the algorithm's default.
 # (Activations by name, so this table can be read without importing torch.)
@@ -50,7 +53,51 @@ SETTINGS = {
     ON_POLICY: dict(hidden_sizes=(64, 32), activation="Tanh", steps_per_epoch=4000),
     OFF_POLICY: dict(hidden_sizes=(400, 300), activation="ReLU", steps_per_epoch=10000, batch_size=100,
                      num_test_episodes=10),
+    # The Zoo's network for these tasks; the rest of the settings are per task (zoo_dqn_settings).
+    DISCRETE: dict(hidden_sizes=(256, 256), activation="ReLU", num_test_episodes=10),
 }
+
+# The RL Zoo's tuned DQN settings, in its own names, as rl-baselines3-zoo's hyperparams/dqn.yml gives them at
+# commit ce95481b041fe5314c1b2f1a53940d169b9253fc, the version its benchmark.md table (CartPole-v1 at 50k
+# steps, Acrobot-v1 and LunarLander-v2 at 100k, MountainCar-v0 at 120k) was made with; later versions of the
+# file changed some of them. Every task also has policy_kwargs "dict(net_arch=[256, 256])" (SETTINGS above)
+# and SB3's defaults for what the file does not set: tau 1.0 (a hard target copy), exploration_initial_eps 1.0,
+# max_grad_norm 10, the Huber loss, Adam. The Zoo ran LunarLander-v2; Gymnasium 1.0 removed it, and v3 is the
+# same task with the fixes its docstring lists (bench/README.md, "Discrete control").
+ZOO_DQN = {   # n_timesteps, learning_rate, batch_size, buffer_size, learning_starts, gamma,
+    #           target_update_interval, train_freq, gradient_steps, exploration_fraction, exploration_final_eps
+    "CartPole-v1":    (50_000, 2.3e-3, 64, 100_000, 1000, 0.99, 10, 256, 128, 0.16, 0.04),
+    "Acrobot-v1":     (100_000, 6.3e-4, 128, 50_000, 0, 0.99, 250, 4, -1, 0.12, 0.1),
+    "LunarLander-v3": (100_000, 6.3e-4, 128, 50_000, 0, 0.99, 250, 4, -1, 0.12, 0.1),
+    "MountainCar-v0": (120_000, 4e-3, 128, 10_000, 1000, 0.98, 600, 16, 8, 0.2, 0.07),
+}
+ZOO_EPOCHS = 10   # progress rows (and greedy evaluations) per run
+
+
+def zoo_dqn_settings(env_id):
+    """The Zoo's DQN settings for ``env_id`` in :func:`spinup_lite.dqn`'s arguments, with the run's length.
+
+    The mapping, one to one: learning_rate -> lr, buffer_size -> replay_size, train_freq -> train_every (both in
+    environment steps), target_update_interval -> target_update_every (environment steps: SB3 counts the
+    target copies in steps taken, not in gradient steps), gradient_steps -> gradient_steps (SB3's -1, "as many
+    as steps were taken", is train_freq), exploration_fraction * n_timesteps -> eps_decay_steps (SB3's
+    schedule falls linearly from 1.0 over that fraction of the run), exploration_final_eps -> eps_end; batch_size,
+    learning_starts and gamma keep their names. Nothing of the file is left unmapped.
+
+    Returns:
+        (int, dict): environment steps of a run, and the arguments (``steps_per_epoch`` included).
+    """
+    from spinup_lite.utils.errors import UserError
+
+    if env_id not in ZOO_DQN:
+        raise UserError("the RL Zoo's DQN table has no settings for %s; the zoo budget runs %s"
+                        % (env_id, ", ".join(ZOO_DQN)))
+    (steps, lr, batch_size, replay_size, learning_starts, gamma, target_update_interval, train_freq,
+     gradient_steps, exploration_fraction, eps_end) = ZOO_DQN[env_id]
+    return steps, dict(steps_per_epoch=steps // ZOO_EPOCHS, lr=lr, batch_size=batch_size, replay_size=replay_size,
+                       learning_starts=learning_starts, gamma=gamma, target_update_every=target_update_interval,
+                       train_every=train_freq, gradient_steps=train_freq if gradient_steps == -1 else gradient_steps,
+                       eps_decay_steps=round(exploration_fraction * steps), eps_end=eps_end)
 
 
 class Budget:
@@ -64,12 +111,23 @@ class Budget:
             short epochs).
         committed (bool): whether the results belong in the repository (see :meth:`data_dir`).
         help (str): one line for ``--help``.
+        algo_seeds (dict): algorithm name -> tuple of seeds, for an algorithm that runs other seeds than its
+            family (SB3's DQN: 3 seeds beside our 5).
+        per_task (dict): family -> function ``env_id -> (steps, settings)`` for a family whose length and
+            settings depend on the task (the Zoo's DQN settings); its ``steps`` entry is then None.
     """
 
-    def __init__(self, steps, seeds, help, envs=ENVS, overrides=None, committed=False):
+    def __init__(self, steps, seeds, help, envs=ENVS, overrides=None, committed=False, algo_seeds=None,
+                 per_task=None):
         self.steps, self.seeds, self.envs, self.help = steps, seeds, envs, help
         self.overrides = overrides or {}
         self.committed = committed
+        self.algo_seeds = algo_seeds or {}
+        self.per_task = per_task or {}
+
+    def seeds_of(self, family, algo):
+        """The seeds of the runs of algorithm ``algo`` (its name on the command line), of ``family``."""
+        return self.algo_seeds.get(algo, self.seeds[family])
 
     def data_dir(self, name):
         """Where the runs of the budget called ``name`` go by default: the course budget's results are part of
@@ -77,10 +135,15 @@ class Budget:
         so a fresh clone skips the finished runs); the others go to ``data/bench/NAME``."""
         return osp.join(REPO, "book", "data", "bench", name) if self.committed else osp.join(REPO, "data", "bench", name)
 
-    def settings(self, family):
-        """The arguments of every run of ``family`` at this budget, ``epochs`` included."""
-        settings = dict(SETTINGS[family], **self.overrides.get(family, {}))
-        settings["epochs"] = self.steps[family] // settings["steps_per_epoch"]
+    def settings(self, family, env_id=None):
+        """The arguments of every run of ``family`` (on task ``env_id``) at this budget, ``epochs`` included."""
+        steps, task_settings = self.steps[family], {}
+        if family in self.per_task:
+            task_steps, task_settings = self.per_task[family](env_id)
+            steps = task_steps if steps is None else steps
+        settings = dict(SETTINGS[family], **task_settings)
+        settings.update(self.overrides.get(family, {}))
+        settings["epochs"] = steps // settings["steps_per_epoch"]
         return settings
 
 
@@ -99,6 +162,13 @@ BUDGETS = {
                                OFF_POLICY: dict(steps_per_epoch=200, start_steps=100, update_after=100,
                                                 num_test_episodes=2)},
                     help="2 epochs of 200 steps, one seed, Hopper-v5: checks that everything runs"),
+    "zoo": Budget(steps={DISCRETE: None}, seeds={DISCRETE: (0, 10, 20, 30, 40)}, envs=DISCRETE_ENVS,
+                  algo_seeds={"sb3_dqn": THREE_SEEDS}, per_task={DISCRETE: zoo_dqn_settings}, committed=True,
+                  help="DQN at the RL Zoo's budgets and tuned settings, 5 seeds (SB3's: 3)"),
+    "zoo-smoke": Budget(steps={DISCRETE: 400}, seeds={DISCRETE: (0,)}, envs=("CartPole-v1",),
+                        per_task={DISCRETE: zoo_dqn_settings},
+                        overrides={DISCRETE: dict(steps_per_epoch=200, learning_starts=100, num_test_episodes=2)},
+                        help="DQN, 2 epochs of 200 steps, one seed, CartPole-v1: checks that everything runs"),
 }
 
 
@@ -131,19 +201,23 @@ def build_grids(budget, algorithms, envs, seeds=None, epochs=None):
 
     from spinup_lite.utils.run_utils import ExperimentGrid
 
-    chosen = {family: [function for fam, function in algorithms.values() if fam == family] for family in FAMILIES}
+    # Grids of the algorithms of one family that run the same seeds (SB3's DQN runs fewer than ours), for the
+    # families that this budget has.
+    grids_of_family = {}
+    for name, (family, function) in algorithms.items():
+        if family in budget.steps:
+            chosen_seeds = tuple(seeds if seeds is not None else budget.seeds_of(family, name))
+            grids_of_family.setdefault((family, chosen_seeds), []).append(function)
     grids = []
     for env_id in envs:
-        for family, functions in chosen.items():
-            if not functions:
-                continue
-            settings = budget.settings(family)
+        for (family, chosen_seeds), functions in grids_of_family.items():
+            settings = budget.settings(family, env_id)
             if epochs is not None:
                 settings["epochs"] = epochs
             grid = ExperimentGrid(name="")
             grid.add("algorithm", functions, shorthand="", in_name=True)
             grid.add("env_name", env_id, shorthand="", in_name=True)
-            grid.add("seed", list(seeds if seeds is not None else budget.seeds[family]))
+            grid.add("seed", list(chosen_seeds))
             grid.add("ac_kwargs:hidden_sizes", settings.pop("hidden_sizes"))
             grid.add("ac_kwargs:activation", getattr(torch.nn, settings.pop("activation")))
             for key, value in settings.items():

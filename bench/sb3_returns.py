@@ -267,18 +267,24 @@ def _with_random_warmup(algorithm_class, start_steps):
     return WithRandomWarmup
 
 
-def _off_policy(algorithm, env_fn, ac_kwargs, seed, steps_per_epoch, epochs, start_steps, update_after,
-                num_test_episodes, max_ep_len, logger, **algorithm_kwargs):
-    """Train SB3's ``algorithm`` ('SAC' or 'TD3') with the shared off-policy settings."""
-    import stable_baselines3
-
+def _off_policy(model_class, env_fn, ac_kwargs, seed, steps_per_epoch, epochs, num_test_episodes, max_ep_len,
+                logger, **algorithm_kwargs):
+    """Train SB3's off-policy ``model_class`` (SAC, TD3, DQN) with one progress row per epoch and a test of
+    the deterministic (greedy) policy in each."""
     env, test_env = _make_env(env_fn, max_ep_len), _make_env(env_fn, max_ep_len)
-    model_class = _with_random_warmup(getattr(stable_baselines3, algorithm), start_steps)
-    model, state = _model(model_class, logger, seed, env, policy="MlpPolicy", learning_starts=update_after,
-                          train_freq=(1, "episode"), gradient_steps=-1,
+    model, state = _model(model_class, logger, seed, env, policy="MlpPolicy",
                           policy_kwargs=_policy_kwargs(ac_kwargs, on_policy=False), **algorithm_kwargs)
     callback = _rows_callback(logger, False, steps_per_epoch, epochs, state, test_env, num_test_episodes, seed)
     _learn(model, steps_per_epoch * epochs, callback)
+
+
+def _actor_critic(algorithm, start_steps, update_after, *args, **algorithm_kwargs):
+    """SB3's SAC or TD3 (``algorithm``) with the settings the two share here: random actions for ``start_steps``
+    steps, updates from ``update_after`` on, one per step, grouped at the end of each episode."""
+    import stable_baselines3
+
+    _off_policy(_with_random_warmup(getattr(stable_baselines3, algorithm), start_steps), *args,
+                learning_starts=update_after, train_freq=(1, "episode"), gradient_steps=-1, **algorithm_kwargs)
 
 
 def sb3_sac(env_fn, ac_kwargs=dict(), seed=0, steps_per_epoch=5000, epochs=100, replay_size=int(1e6), gamma=0.99,
@@ -286,8 +292,8 @@ def sb3_sac(env_fn, ac_kwargs=dict(), seed=0, steps_per_epoch=5000, epochs=100, 
             num_test_episodes=10, max_ep_len=1000, logger_kwargs=dict()):
     """SB3's SAC with spinup_lite's SAC settings (module docstring); one progress row per epoch."""
     logger = _epoch_logger(logger_kwargs, dict(locals(), algo="stable_baselines3.SAC"))
-    _off_policy("SAC", env_fn, ac_kwargs, seed, steps_per_epoch, epochs, start_steps, update_after,
-                num_test_episodes, max_ep_len, logger, learning_rate=lr, buffer_size=replay_size,
+    _actor_critic("SAC", start_steps, update_after, env_fn, ac_kwargs, seed, steps_per_epoch, epochs,
+                  num_test_episodes, max_ep_len, logger, learning_rate=lr, buffer_size=replay_size,
                 batch_size=batch_size, tau=1 - polyak, gamma=gamma, ent_coef=alpha)
 
 
@@ -304,16 +310,41 @@ def sb3_td3(env_fn, ac_kwargs=dict(), seed=0, steps_per_epoch=5000, epochs=100, 
     # SB3 adds the noise to actions scaled to [-1, 1]; spinup_lite in the env's units: the same for the
     # tasks here, whose action bounds are [-1, 1].
     noise = NormalActionNoise(np.zeros(act_dim), act_noise * np.ones(act_dim))
-    _off_policy("TD3", env_fn, ac_kwargs, seed, steps_per_epoch, epochs, start_steps, update_after,
-                num_test_episodes, max_ep_len, logger, learning_rate=pi_lr, buffer_size=replay_size,
+    _actor_critic("TD3", start_steps, update_after, env_fn, ac_kwargs, seed, steps_per_epoch, epochs,
+                  num_test_episodes, max_ep_len, logger, learning_rate=pi_lr, buffer_size=replay_size,
                 batch_size=batch_size, tau=1 - polyak, gamma=gamma, action_noise=noise,
                 policy_delay=policy_delay, target_policy_noise=target_noise, target_noise_clip=noise_clip)
+
+
+def sb3_dqn(env_fn, ac_kwargs=dict(), seed=0, steps_per_epoch=5000, epochs=10, replay_size=int(1e6), gamma=0.99,
+            lr=1e-4, batch_size=32, learning_starts=100, train_every=4, gradient_steps=1, target_update_every=10000,
+            polyak=None, eps_start=1.0, eps_end=0.05, eps_decay_steps=5000, max_grad_norm=10, num_test_episodes=10,
+            max_ep_len=1000, logger_kwargs=dict()):
+    """SB3's DQN given spinup_lite's DQN arguments (names and meanings of :func:`spinup_lite.dqn`; the defaults
+    are SB3's), one progress row per epoch with a greedy test.
+
+    The mapping back to SB3: lr -> learning_rate, replay_size -> buffer_size, train_every -> train_freq,
+    target_update_every -> target_update_interval (environment steps), polyak None -> tau 1 (a hard copy),
+    else tau = 1 - polyak, eps_start/eps_end -> exploration_initial_eps/exploration_final_eps, eps_decay_steps
+    -> exploration_fraction = eps_decay_steps / (steps_per_epoch * epochs). SB3 also acts uniformly at random
+    for its first ``learning_starts`` steps (whatever epsilon is then), always uses the Huber loss and plain
+    DQN (no Double, dueling or n-step), which is what the Zoo's settings run.
+    """
+    logger = _epoch_logger(logger_kwargs, dict(locals(), algo="stable_baselines3.DQN"))
+    from stable_baselines3 import DQN
+
+    _off_policy(DQN, env_fn, ac_kwargs, seed, steps_per_epoch, epochs, num_test_episodes, max_ep_len, logger,
+                learning_rate=lr, buffer_size=replay_size, learning_starts=learning_starts, batch_size=batch_size,
+                tau=1.0 if polyak is None else 1 - polyak, gamma=gamma, train_freq=train_every,
+                gradient_steps=gradient_steps, target_update_interval=target_update_every,
+                exploration_fraction=eps_decay_steps / (steps_per_epoch * epochs),
+                exploration_initial_eps=eps_start, exploration_final_eps=eps_end, max_grad_norm=max_grad_norm)
 
 
 if __name__ == "__main__":
     import returns_suite   # bench/ is sys.path[0] when this file runs as a script
 
     ALGORITHMS = {"sb3_ppo": (returns_suite.ON_POLICY, sb3_ppo), "sb3_sac": (returns_suite.OFF_POLICY, sb3_sac),
-                  "sb3_td3": (returns_suite.OFF_POLICY, sb3_td3)}
-    sys.exit(returns_suite.main(algorithms=ALGORITHMS, default_envs=ENVS, prog="python bench/sb3_returns.py",
+                  "sb3_td3": (returns_suite.OFF_POLICY, sb3_td3), "sb3_dqn": (returns_suite.DISCRETE, sb3_dqn)}
+    sys.exit(returns_suite.main(algorithms=ALGORITHMS, default_envs=ENVS + returns_suite.DISCRETE_ENVS, prog="python bench/sb3_returns.py",
                                 description=__doc__.split("\n\n")[0]))
