@@ -43,7 +43,9 @@ ENVS = ("HalfCheetah-v5", "Hopper-v5", "Walker2d-v5", "Swimmer-v5", "Ant-v5")
 # v2, which Gymnasium 1.0 removed (see ZOO_DQN).
 DISCRETE_ENVS = ("CartPole-v1", "Acrobot-v1", "LunarLander-v3", "MountainCar-v0")
 ON_POLICY, OFF_POLICY, DISCRETE = "on_policy", "off_policy", "discrete"
-FAMILIES = {ON_POLICY: ("vpg", "trpo", "ppo"), OFF_POLICY: ("ddpg", "td3", "sac"), DISCRETE: ("dqn",)}
+# The MuJoCo suite's families (the course and full budgets); DQN, for discrete actions, runs in the zoo budget.
+FAMILIES = {ON_POLICY: ("vpg", "trpo", "ppo"), OFF_POLICY: ("ddpg", "td3", "sac")}
+DISCRETE_FAMILIES = {DISCRETE: ("dqn",)}
 # The metric each family is judged by, a column of progress.txt.
 METRIC = {ON_POLICY: "AverageEpRet", OFF_POLICY: "AverageTestEpRet", DISCRETE: "AverageTestEpRet"}
 
@@ -173,10 +175,11 @@ BUDGETS = {
 
 
 def spinup_algorithms():
-    """name -> (family, training function) for spinup_lite's six algorithms."""
+    """name -> (family, training function) for spinup_lite's algorithms (the six, and DQN)."""
     import spinup_lite
 
-    return {name: (family, getattr(spinup_lite, name)) for family, names in FAMILIES.items() for name in names}
+    return {name: (family, getattr(spinup_lite, name))
+            for family, names in dict(FAMILIES, **DISCRETE_FAMILIES).items() for name in names}
 
 
 def build_grids(budget, algorithms, envs, seeds=None, epochs=None):
