@@ -74,6 +74,11 @@ ZOO_DQN = {   # n_timesteps, learning_rate, batch_size, buffer_size, learning_st
     "MountainCar-v0": (120_000, 4e-3, 128, 10_000, 1000, 0.98, 600, 16, 8, 0.2, 0.07),
 }
 ZOO_EPOCHS = 10   # progress rows (and greedy evaluations) per run
+# What the Zoo's benchmark.md publishes for these DQN settings: mean and standard deviation of the return of
+# ONE trained agent (one seed) over about 150,000 steps of greedy evaluation (200 to 1932 episodes), LunarLander
+# on v2. The goal of issue 28: our mean over seeds at least this mean on every task.
+ZOO_DQN_PUBLISHED = {"CartPole-v1": (500.0, 0.0), "Acrobot-v1": (-76.639, 11.752),
+                     "LunarLander-v3": (154.382, 79.241), "MountainCar-v0": (-100.849, 9.925)}
 
 
 def zoo_dqn_settings(env_id):

@@ -216,6 +216,27 @@ def iqm_with_interval(scores_by_task, confidence=0.95, resamples=2000, seed=0):
     return point, float(low), float(high)
 
 
+def mean_with_interval(values, confidence=0.95, resamples=2000, seed=0):
+    """The mean of ``values`` (one final return per seed) with a percentile-bootstrap interval for it.
+
+    Each resample draws as many values as there are, with replacement, and takes their mean; the interval is
+    the ``(1 - confidence) / 2`` and ``(1 + confidence) / 2`` quantiles of those means. With 3 to 5 seeds the
+    interval cannot reach beyond the lowest and highest seed, and it is narrower than it should be (the
+    bootstrap does not know the spread it has not seen): read it as the seeds' spread, not as a guarantee.
+
+    Returns:
+        ``(mean, low, high)``; a single value gives ``(value, value, value)``.
+    """
+    x = np.asarray(values, dtype=float).ravel()
+    if len(x) == 0:
+        raise ValueError("the mean of no values")
+    rng = np.random.default_rng(seed)
+    means = rng.choice(x, size=(resamples, len(x))).mean(axis=1)
+    alpha = (1 - confidence) / 2
+    low, high = np.quantile(means, [alpha, 1 - alpha])
+    return float(x.mean()), float(low), float(high)
+
+
 def task_id(env):
     """The Gymnasium id of a task from its folder spelling: ``'hopper-v5'`` -> ``'Hopper-v5'``."""
     import gymnasium as gym

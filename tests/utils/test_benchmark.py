@@ -109,6 +109,18 @@ def test_bootstrap_interval_contains_the_point_and_grows_with_the_spread():
     assert benchmark.iqm_with_interval(loose) == benchmark.iqm_with_interval(loose)
 
 
+def test_mean_interval_is_the_percentile_bootstrap_of_the_seeds_mean():
+    mean, low, high = benchmark.mean_with_interval([100.0, 200.0, 300.0, 400.0, 500.0])
+    assert mean == 300.0 and 100.0 < low < mean < high < 500.0
+    # The interval of the mean of 5 values with this spread: about mean +- 1.96 * std / sqrt(5), a bit less.
+    half = 1.96 * np.std([100, 200, 300, 400, 500]) / np.sqrt(5)
+    assert high - low == pytest.approx(2 * half, rel=0.15)
+    assert benchmark.mean_with_interval([7.0, 7.0, 7.0]) == (7.0, 7.0, 7.0)
+    assert benchmark.mean_with_interval([3.0]) == (3.0, 3.0, 3.0)
+    with pytest.raises(ValueError):
+        benchmark.mean_with_interval([])
+
+
 def test_task_ids_and_the_random_baseline():
     assert benchmark.task_id("halfcheetah-v5") == "HalfCheetah-v5"
     with pytest.raises(UserError, match="no Gymnasium environment"):
