@@ -95,6 +95,43 @@ def test_final_returns_table_recomputed_from_a_progress_file():
     assert std == pytest.approx(statistics.stdev(per_seed) if len(per_seed) > 1 else 0.0, rel=1e-9, abs=1e-9)
 
 
+ZOO_DATA = REPO_ROOT / "book" / "data" / "bench" / "zoo"
+
+
+def test_committed_zoo_runs_have_the_zoo_settings_and_seeds():
+    """Every committed DQN run (ours and SB3's) has the Zoo's settings for its task, as the page says, and one
+    of its library's seeds; only progress.txt and config.json are committed."""
+    listed = subprocess.run(["git", "ls-files", "--", str(ZOO_DATA)], cwd=REPO_ROOT, capture_output=True, text=True)
+    files = [line for line in listed.stdout.splitlines() if line]
+    assert files, "book/data/bench/zoo holds no committed runs"
+    assert {Path(name).name for name in files} <= {"progress.txt", "config.json"}
+    budget = suite.BUDGETS["zoo"]
+    for folder in sorted({Path(name).parent for name in files if name.endswith("config.json")}):
+        config = json.loads((REPO_ROOT / folder / "config.json").read_text())
+        algo, env = folder.parent.name.split("_")
+        assert algo in ("dqn", "sb3-dqn"), folder
+        task = next(task for task in suite.DISCRETE_ENVS if task.lower() == env)
+        expected = budget.settings(suite.DISCRETE, task)
+        for key in ("epochs", "steps_per_epoch", "lr", "batch_size", "replay_size", "learning_starts", "gamma",
+                    "target_update_every", "train_every", "gradient_steps", "eps_decay_steps", "eps_end",
+                    "num_test_episodes"):
+            assert config[key] == expected[key], (folder, key)
+        assert config["ac_kwargs"]["hidden_sizes"] == list(expected["hidden_sizes"]), folder
+        assert config["seed"] in budget.seeds_of(suite.DISCRETE, algo.replace("-", "_")), folder
+
+
+def test_zoo_settings_are_the_zoo_file_mapped_to_our_arguments():
+    """Two tasks' rows by hand (rl-baselines3-zoo hyperparams/dqn.yml): SB3's gradient_steps -1 becomes
+    train_every, exploration_fraction becomes steps."""
+    steps, cartpole = suite.zoo_dqn_settings("CartPole-v1")
+    assert steps == 50_000 and cartpole == dict(
+        steps_per_epoch=5000, lr=2.3e-3, batch_size=64, replay_size=100_000, learning_starts=1000, gamma=0.99,
+        target_update_every=10, train_every=256, gradient_steps=128, eps_decay_steps=8000, eps_end=0.04)
+    steps, acrobot = suite.zoo_dqn_settings("Acrobot-v1")
+    assert steps == 100_000 and (acrobot["train_every"], acrobot["gradient_steps"]) == (4, 4)
+    assert acrobot["eps_decay_steps"] == 12_000 and acrobot["target_update_every"] == 250
+
+
 def test_committed_random_returns_cover_the_tasks_and_are_reproduced():
     """book/data/bench/random_returns.json (python bench/random_returns.py) holds one number per task, and
     recomputing one of them (Hopper: its random episodes are short) gives the committed value."""
@@ -111,15 +148,18 @@ def test_the_page_draws_its_numbers_from_the_data_not_from_prose():
         text = (REPO_ROOT / "book" / language / "benchmarks.md").read_text(encoding="utf-8")
         assert 'book_data("bench/course")' in text
         assert "benchmark.final_returns(runs)" in text and "benchmark.iqm_with_interval" in text
+        assert "benchmark.mean_with_interval(values)" in text and "suite.ZOO_DQN_PUBLISHED[task]" in text
         assert "random_returns.json" in text and "random_policy_return(" not in text   # read, not simulated
 
 
 def synthetic_run(folder: Path, epochs: int, steps_per_epoch: int, metric: str, final: float,
-                  seconds_per_epoch: float = 30.0) -> None:
-    """A finished run whose metric is ``final`` at every epoch (so its final return is ``final``)."""
+                  seconds_per_epoch: float = 30.0, first: tuple = ()) -> None:
+    """A finished run whose metric is ``final`` at every epoch but the ``first`` ones (whose values it gives),
+    so that its final return is ``final``."""
     folder.mkdir(parents=True)
     rows = ["Epoch\t%s\tTotalEnvInteracts\tTime" % metric]
-    rows += ["%d\t%r\t%d\t%r" % (i, final, (i + 1) * steps_per_epoch, seconds_per_epoch * (i + 1))
+    values = list(first) + [final] * (epochs - len(first))
+    rows += ["%d\t%r\t%d\t%r" % (i, values[i], (i + 1) * steps_per_epoch, seconds_per_epoch * (i + 1))
              for i in range(epochs)]
     (folder / "progress.txt").write_text("\n".join(rows) + "\n")
     (folder / "config.json").write_text(json.dumps(dict(epochs=epochs, steps_per_epoch=steps_per_epoch)))
@@ -153,6 +193,18 @@ def test_the_page_runs_every_branch_on_complete_data(tmp_path):
             synthetic_run(data / name / f"{name}_s{seed}", settings["epochs"], settings["steps_per_epoch"],
                           suite.METRIC[family], final + seed,
                           seconds_per_epoch=100.0 if family == suite.OFF_POLICY else 3.0)
+    # The discrete-control section: every DQN run of the zoo budget, ours 10 above the Zoo's published mean on
+    # every task but MountainCar-v0 (10 below it), SB3's at the Zoo's mean.
+    zoo = suite.BUDGETS["zoo"]
+    for task in suite.DISCRETE_ENVS:
+        settings, zoo_mean = zoo.settings(suite.DISCRETE, task), suite.ZOO_DQN_PUBLISHED[task][0]
+        for algo, final in (("dqn", zoo_mean + (-10 if task == "MountainCar-v0" else 10)), ("sb3-dqn", zoo_mean)):
+            for seed in zoo.seeds_of(suite.DISCRETE, algo.replace("-", "_")):
+                name = f"{algo}_{task.lower()}"
+                # CartPole: a greedy return that falls from 500 between two evaluations, as the prose says.
+                synthetic_run(data.parent / "zoo" / name / f"{name}_s{seed}", settings["epochs"],
+                              settings["steps_per_epoch"], "AverageTestEpRet", final,
+                              first=(500.0, 100.0) if task == "CartPole-v1" else ())
     notebook = nbformat.read(REPO_ROOT / "notebooks" / "en" / "benchmarks.ipynb", as_version=4)
     NotebookClient(notebook, timeout=300, resources={"metadata": {"path": str(course / "notebooks" / "en")}}).execute()
     text = "".join(output.get("text", "") + output.get("data", {}).get("text/markdown", "")
@@ -170,3 +222,9 @@ def test_the_page_runs_every_branch_on_complete_data(tmp_path):
     assert re.search(r"SAC\s+16\.7\s+2\.7×", text) and re.search(r"PPO\s+6\.2\s*\n", text)
     assert "77% of it off-policy" in text
     assert "training time of the 27 finished runs" in text
+    # Seeds with the same final return: an interval of zero width; the verdict from the data, task by task.
+    assert "| Acrobot-v1 | 100k | -66.6 [-66.6, -66.6] (5) | -76.6 [-76.6, -76.6] (3) | -76.6 ± 11.8 (Acrobot-v1) | yes |" in text
+    assert "| MountainCar-v0 | 120k | -110.8 [-110.8, -110.8] (5) |" in text and "(MountainCar-v0) | no |" in text
+    assert "LunarLander-v3 | 100k | 164.4" in text and "(LunarLander-v2) | yes |" in text
+    assert "goal met on 3 of the 4 tasks with every seed finished" in text
+    assert "ours: 20 of 20 runs finished" in text and "SB3 here: 12 of 12 runs finished" in text
