@@ -18,6 +18,9 @@ deterministic test episodes every 10,000 steps (``steps_per_epoch=10000, num_tes
   hours, not days (bench/README.md gives its measured cost).
 * ``full``: the published experiment, 3M steps, 3 seeds on-policy and 10 off-policy.
 * ``smoke``: 2 epochs of 200 steps, one seed, Hopper-v5, with a short random warm-up off-policy; for tests.
+* ``zoo``: DQN on four discrete-action tasks at the RL Zoo's budgets and tuned settings (``ZOO_DQN``), 5 seeds
+  (SB3's DQN, ``bench/sb3_returns.py --budget zoo``: 3), results in ``book/data/bench/zoo/``; ``zoo-smoke``
+  runs it for 2 epochs of 200 steps on CartPole-v1.
 
 The runs go through :func:`spinup_lite.utils.run_utils.run_grids` (an ExperimentGrid per task and family of
 algorithms, task after task, so that a suite stopped part-way has finished whole tasks), incrementally: stop
@@ -188,7 +191,9 @@ def spinup_algorithms():
 
 
 def build_grids(budget, algorithms, envs, seeds=None, epochs=None):
-    """One ExperimentGrid per task and family that has a chosen algorithm, task by task, for ``run_grids``.
+    """One ExperimentGrid per task and family that has a chosen algorithm (and per set of seeds, where an
+    algorithm of the family runs other seeds), task by task, for ``run_grids``. Families the budget has no
+    steps for are left out (DQN in the course budget, the MuJoCo families in the zoo budget).
 
     The runs go in that order, so a suite stopped part-way has finished whole tasks (every algorithm, every
     seed) rather than one algorithm on every task: the benchmarks page can only put a task in its aggregate

@@ -15,6 +15,7 @@ import numpy
 import pytest
 import torch
 
+from spinup_lite.utils.errors import UserError
 from spinup_lite.utils.run_utils import run_state
 
 REPO = osp.dirname(osp.dirname(osp.dirname(osp.abspath(__file__))))
@@ -82,6 +83,32 @@ def test_budgets_give_the_benchmark_settings(tmp_path, budget, on_epochs, off_ep
     assert tasks_in_order == sorted(tasks_in_order, key=list(suite.ENVS).index)
     seeds = {run.kwargs["seed"] for run in runs if run.function.__name__ == "sac"}
     assert len(seeds) == off_seeds
+
+
+def test_zoo_budget_runs_dqn_at_the_zoo_settings_of_each_task(tmp_path):
+    """The zoo budget: our dqn with 5 seeds and SB3's with 3, on the four tasks, each with its own length and
+    the Zoo's settings for it; the MuJoCo families have no runs in it, and DQN none in the course budget."""
+    suite = _load_suite()
+    spec = importlib.util.spec_from_file_location("sb3_returns", SB3_SUITE)
+    sb3 = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(sb3)
+    algorithms = dict(suite.spinup_algorithms(), sb3_dqn=(suite.DISCRETE, sb3.sb3_dqn))
+    runs = []
+    for grid, thunk in suite.build_grids(suite.BUDGETS["zoo"], algorithms, suite.DISCRETE_ENVS):
+        runs += grid.jobs(thunk, data_dir=str(tmp_path))
+    names = [run.function.__name__ for run in runs]
+    assert names.count("dqn") == 20 and names.count("sb3_dqn") == 12 and len(runs) == 32
+    for run in runs:
+        steps, settings = suite.zoo_dqn_settings(run.kwargs["env_name"])
+        assert run.kwargs["steps_per_epoch"] * run.kwargs["epochs"] == steps
+        assert {key: run.kwargs[key] for key in settings} == settings
+        assert run.kwargs["ac_kwargs"] == dict(hidden_sizes=(256, 256), activation=torch.nn.ReLU)
+        assert run.kwargs["seed"] in ((0, 10, 20, 30, 40) if run.function.__name__ == "dqn" else (0, 10, 20))
+    course = suite.build_grids(suite.BUDGETS["course"], algorithms, suite.ENVS)
+    assert not any(run.function.__name__ in ("dqn", "sb3_dqn") for grid, thunk in course
+                   for run in grid.jobs(thunk, data_dir=str(tmp_path)))
+    with pytest.raises(UserError, match="no settings for Pong-v5"):
+        suite.BUDGETS["zoo"].settings(suite.DISCRETE, "Pong-v5")
 
 
 def test_bad_environment_is_a_one_line_error():
