@@ -25,6 +25,14 @@ The three options, each one argument (Hessel et al. 2018 combine them, with thre
   truncated by a time limit or ``max_ep_len`` (bootstrap from the last state, as our other off-policy
   algorithms do). :class:`NStepReplayBuffer` builds these transitions.
 
+Where the schedule differs from Stable-Baselines3's DQN: epsilon follows its linear schedule from the first
+step (SB3 acts uniformly at random until ``learning_starts``, with epsilon = 1 there being nearly the same),
+and ``eps_decay_steps`` is a number of steps rather than a fraction of the run, so that resuming a run for
+more epochs does not change the schedule of the steps already taken.
+
+The loop's steps carry comments that the DQN page's listings start at (``# Act epsilon-greedily``, ``# Store
+the step``, ``# Every train_every steps``, ``# Every target_update_every steps``); keep them when editing.
+
 The buffer's arrays, the test episodes, logging, saving and resuming are shared with DDPG, TD3 and SAC
 (:mod:`spinup_lite.algos.off_policy`); the interaction loop is DQN's own, at the end of :func:`dqn`,
 because its schedule (epsilon by step, ``train_every``, a target copy every ``target_update_every`` steps)
@@ -118,6 +126,20 @@ class NStepReplayBuffer(off_policy.ReplayBuffer):
         """A uniform minibatch: ``obs`` [B, obs_dim], ``act`` [B] (int64), ``rew`` [B] (the n-step sum R),
         ``obs2`` [B, obs_dim], ``done`` [B] (1.0 if terminated within the window), ``discount`` [B]."""
         return super().sample_batch(batch_size)
+
+
+def clip_grad_norm(params, max_norm):
+    """Scale the gradients of ``params`` down so that their global L2 norm is at most ``max_norm``.
+
+    The same operations, so the same numbers, as ``torch.nn.utils.clip_grad_norm_(params, max_norm,
+    foreach=True)`` for parameters on one device: ``g <- g * min(max_norm / (||g|| + 1e-6), 1)``. Why not
+    that function: it first groups the tensors by device and dtype in Python on every call, which cost about
+    as much as the backward pass of DQN's small networks (profiled on CartPole); here it is three calls.
+    """
+    grads = [p.grad for p in params]
+    with torch.no_grad():
+        total_norm = torch.linalg.vector_norm(torch.stack(torch._foreach_norm(grads)))
+        torch._foreach_mul_(grads, torch.clamp(max_norm / (total_norm + 1e-6), max=1.0))
 
 
 def linear_epsilon(t, eps_start, eps_end, eps_decay_steps):
@@ -230,7 +252,8 @@ def dqn(env_fn, q_network=core.MLPQFunction, ac_kwargs=dict(), seed=0, steps_per
 
     Each epoch logs Epoch, EpRet, TestEpRet (with min and max), EpLen, TestEpLen, TotalEnvInteracts, QVals
     (with min and max), LossQ, Epsilon (at the epoch's last step) and Time. A checkpoint with the replay
-    buffer is written after every epoch; ``--resume`` continues from it exactly.
+    buffer is written after every epoch (see :func:`spinup_lite.algos.off_policy.train_loop` for what
+    resuming restores: with episodes that end at epoch boundaries, a resumed run is the uninterrupted one).
     """
     checks.check_arguments(dqn, locals())  # bad values fail here, before anything is made
     off_policy.require_single_process("DQN")
@@ -262,11 +285,12 @@ def dqn(env_fn, q_network=core.MLPQFunction, ac_kwargs=dict(), seed=0, steps_per
 
     def update(data):
         """One gradient step on the loss of a minibatch (then Polyak averaging, if chosen)."""
-        q_optimizer.zero_grad()
+        for p in q_params:      # what q_optimizer.zero_grad() does, without its profiler bookkeeping
+            p.grad = None
         loss_q, info = compute_loss_q(q_net, q_targ, data, gamma, double=double, loss=loss)
         loss_q.backward()
         if max_grad_norm is not None:
-            torch.nn.utils.clip_grad_norm_(q_params, max_grad_norm, foreach=True)
+            clip_grad_norm(q_params, max_grad_norm)
         q_optimizer.step()
         if polyak is not None:
             off_policy.polyak_update(q_params, q_targ_params, polyak)
