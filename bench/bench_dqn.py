@@ -27,6 +27,7 @@ import tempfile
 import time
 
 import returns_suite   # bench/ is sys.path[0] when this file runs as a script
+from bench_off_policy import sb3_step_timer
 
 
 def zoo_settings(env_id):
@@ -67,17 +68,6 @@ def run_spinup_lite(env_id, steps):
 def run_sb3(env_id, steps):
     import gymnasium as gym
     from stable_baselines3 import DQN
-    from stable_baselines3.common.callbacks import BaseCallback
-
-    class StepTimer(BaseCallback):
-        def __init__(self, marks):
-            super().__init__()
-            self.marks, self.times = marks, {}
-
-        def _on_step(self):
-            if self.num_timesteps in self.marks:
-                self.times[self.num_timesteps] = (time.perf_counter(), time.process_time())
-            return True
 
     hidden, s = zoo_settings(env_id)
     model = DQN("MlpPolicy", gym.make(env_id), learning_rate=s["lr"], buffer_size=s["replay_size"],
@@ -86,7 +76,7 @@ def run_sb3(env_id, steps):
                 target_update_interval=s["target_update_every"], exploration_fraction=s["eps_decay_steps"] / (2 * steps),
                 exploration_final_eps=s["eps_end"], policy_kwargs=dict(net_arch=list(hidden)), device="cpu", seed=0,
                 verbose=0)
-    timer = StepTimer({steps, 2 * steps})
+    timer = sb3_step_timer({steps, 2 * steps})
     model.learn(total_timesteps=2 * steps, callback=timer)
     (wall_1, cpu_1), (wall_2, cpu_2) = timer.times[steps], timer.times[2 * steps]
     return dict(steps_per_s=steps / (wall_2 - wall_1), cpu_ms_per_step=(cpu_2 - cpu_1) / steps * 1e3)

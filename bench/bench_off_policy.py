@@ -111,23 +111,30 @@ def run_spinup_lite(algo, steps, warmup, update_every):
                 update_ms=update_time * 1e3, update_cpu_ms=update_cpu * 1e3, peak_rss_mb=peak_rss_mb())
 
 
+def sb3_step_timer(marks):
+    """An SB3 callback that records ``(wall-clock, CPU)`` seconds in ``.times[step]`` when the run's step count
+    reaches each of ``marks`` (bench_dqn.py uses it too)."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class StepTimer(BaseCallback):
+        def __init__(self):
+            super().__init__()
+            self.times = {}
+
+        def _on_step(self):
+            if self.num_timesteps in marks:
+                self.times[self.num_timesteps] = (time.perf_counter(), time.process_time())
+            return True
+
+    return StepTimer()
+
+
 def run_sb3(algo, steps, warmup, update_every, flush_denormal=False):
     import gymnasium as gym
     import numpy as np
     import torch
     from stable_baselines3 import DDPG, SAC, TD3
-    from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.noise import NormalActionNoise
-
-    class StepTimer(BaseCallback):
-        def __init__(self, marks):
-            super().__init__()
-            self.marks, self.times = marks, {}
-
-        def _on_step(self):
-            if self.num_timesteps in self.marks:
-                self.times[self.num_timesteps] = (time.perf_counter(), time.process_time())
-            return True
 
     env = gym.make(ENV_ID)
     common = dict(learning_rate=1e-3, buffer_size=int(1e6), learning_starts=warmup, batch_size=100, tau=0.005,
@@ -146,7 +153,7 @@ def run_sb3(algo, steps, warmup, update_every, flush_denormal=False):
     if flush_denormal:
         # Optional: give SB3 the same denormal flushing that spinup_lite's train_loop uses (SB3 does not).
         torch.set_flush_denormal(True)
-    timer = StepTimer({steps, 2 * steps})
+    timer = sb3_step_timer({steps, 2 * steps})
     model.learn(total_timesteps=2 * steps, callback=timer)
     (wall_1, cpu_1), (wall_2, cpu_2) = timer.times[steps], timer.times[2 * steps]
     # One gradient step of SB3 in isolation, the same way.
