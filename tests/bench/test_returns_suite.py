@@ -181,7 +181,8 @@ def test_sb3_runs_write_progress_in_our_format_and_continue_from_their_checkpoin
     pytest.importorskip("stable_baselines3", reason="bench/requirements.txt installs stable-baselines3")
     suite = _load_suite()
     data_dir = str(tmp_path / "bench")
-    command = _command(SB3_SUITE, "--budget", "smoke", "--envs", "Pendulum-v1", "--data_dir", data_dir)
+    command = _command(SB3_SUITE, "--budget", "smoke", "--envs", "Pendulum-v1", "--data_dir", data_dir,
+                       "--algos", "sb3_ppo", "sb3_sac", "sb3_td3")   # the matched settings (the Zoo's: below)
     runs = [("sb3-ppo", suite.ON_POLICY, 0), ("sb3-sac", suite.OFF_POLICY, 1), ("sb3-td3", suite.OFF_POLICY, 1)]
     temp = tmp_path / "tmp"   # the runs' temporary folder, to see that SB3 leaves nothing behind in it
     temp.mkdir()
@@ -218,6 +219,37 @@ def test_sb3_runs_write_progress_in_our_format_and_continue_from_their_checkpoin
         assert all(-3300 < value <= 0 for value in returns)
         assert {"AverageEpRet", "StdEpRet", "MaxEpRet", "MinEpRet", "Time"} <= set(rows[0].split("\t"))
         assert osp.isfile(osp.join(data_dir, name, name + "_s0", "config.json"))
+        if family == suite.ON_POLICY:   # SB3's own diagnostics of each update are kept, under its names
+            assert {"train/approx_kl", "train/clip_fraction", "train/value_loss", "train/n_updates"} <= set(
+                rows[0].split("\t"))
+            updates = _column(rows, "train/n_updates")
+            # at most train_pi_iters (80) gradient epochs per update, counted over the whole run
+            assert 0 < updates[0] <= 80 and updates[0] < updates[1] <= updates[0] + 80
+
+
+def test_sb3_zoo_ppo_keeps_its_normalisation_across_a_resume(tmp_path):
+    """The Zoo's PPO on Hopper-v5 (VecNormalize, 5 epochs per rollout, no KL stop): the running statistics of
+    the observations are saved with the checkpoint and come back, so after a resume they have counted every
+    step of the run, not only those after it."""
+    pytest.importorskip("stable_baselines3", reason="bench/requirements.txt installs stable-baselines3")
+    import pickle
+
+    data_dir = str(tmp_path / "bench")
+    command = _command(SB3_SUITE, "--budget", "smoke", "--algos", "sb3_ppo_zoo", "--data_dir", data_dir)
+    first = subprocess.run(command + ["--epochs", "1"], capture_output=True, text=True, env=_env())
+    assert first.returncode == 0, first.stdout[-2000:] + first.stderr[-2000:]
+    run_dir = osp.join(data_dir, "sb3-ppo-zoo_hopper-v5", "sb3-ppo-zoo_hopper-v5_s0")
+    assert "sb3_vecnormalize_200.pkl" in os.listdir(osp.join(run_dir, "pyt_save"))
+    second = subprocess.run(command, capture_output=True, text=True, env=_env())
+    assert second.returncode == 0 and "continued from its checkpoint" in second.stdout, second.stdout[-2000:]
+    rows = _progress(run_dir)
+    assert _column(rows, "TotalEnvInteracts") == [200.0, 400.0]
+    assert _column(rows, "train/n_updates") == [5.0, 10.0]   # the Zoo's n_epochs=5 and no target_kl
+    with open(osp.join(run_dir, "pyt_save", "sb3_vecnormalize_400.pkl"), "rb") as f:
+        statistics = pickle.load(f).obs_rms
+    # 400 steps and the first observation of each of the two launches (VecNormalize counts reset observations;
+    # a run that had lost its statistics at the resume would count 200 + 1)
+    assert statistics.count == pytest.approx(402, abs=0.01)
 
 
 def test_finished_files_lists_only_the_finished_runs(tmp_path, capsys):
@@ -257,3 +289,24 @@ def test_sb3_replay_buffer_comes_back_row_for_row(tmp_path):
         assert (loaded.pos, loaded.full) == (saved.pos, saved.full) == (added % 10, added > 10)
         for name in sb3_returns._BUFFER_ARRAYS:
             assert numpy.array_equal(getattr(loaded, name), getattr(saved, name)), name
+
+
+def test_sb3_zoo_settings_cover_the_two_tasks_and_refuse_others():
+    """The Zoo tables hold Hopper-v5 and HalfCheetah-v5 (the v4 entries); any other task is a one-line error
+    before anything trains (SAC's and TD3's settings are the Zoo's MuJoCo defaults, not for Pendulum)."""
+    pytest.importorskip("stable_baselines3", reason="bench/requirements.txt installs stable-baselines3")
+    spec = importlib.util.spec_from_file_location("sb3_returns", SB3_SUITE)
+    sb3_returns = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(sb3_returns)
+    assert set(sb3_returns.ZOO_PPO) == {"Hopper-v5", "HalfCheetah-v5"}
+    # Hopper-v4's entry of hyperparams/ppo.yml, field by field
+    assert dict(zip(sb3_returns.ZOO_PPO_FIELDS, sb3_returns.ZOO_PPO["Hopper-v5"])) == dict(
+        n_steps=512, batch_size=32, gamma=0.999, learning_rate=9.80828e-05, ent_coef=0.00229519, clip_range=0.2,
+        n_epochs=5, gae_lambda=0.99, max_grad_norm=0.7, vf_coef=0.835671)
+    import gymnasium as gym
+
+    from spinup_lite.utils.errors import UserError
+
+    assert sb3_returns._zoo_task(lambda: gym.make("Hopper-v5")) == "Hopper-v5"
+    with pytest.raises(UserError, match="the RL Zoo settings here cover Hopper-v5, HalfCheetah-v5, not Pendulum-v1"):
+        sb3_returns._zoo_task(lambda: gym.make("Pendulum-v1"))
