@@ -55,6 +55,7 @@ training, and the updates of the episode it cut.
 Needs stable-baselines3 (``bench/requirements.txt``); the package spinup_lite never imports it.
 """
 import os
+import pickle
 import sys
 import time
 
@@ -94,14 +95,13 @@ def _epoch_logger(logger_kwargs, config):
     return logger
 
 
-def _save_buffer(buffer, path):
-    """The filled rows of SB3's ReplayBuffer ``buffer`` (and where it stands) as a .npz file at ``path``."""
+def _save_buffer(buffer, f):
+    """The filled rows of SB3's ReplayBuffer ``buffer`` (and where it stands) as .npz data into the binary
+    file ``f``."""
     import numpy as np
 
     rows = buffer.buffer_size if buffer.full else buffer.pos
-    with open(path, "wb") as f:
-        np.savez(f, pos=buffer.pos, full=buffer.full,
-                 **{name: getattr(buffer, name)[:rows] for name in _BUFFER_ARRAYS})
+    np.savez(f, pos=buffer.pos, full=buffer.full, **{name: getattr(buffer, name)[:rows] for name in _BUFFER_ARRAYS})
 
 
 def _load_buffer(buffer, path):
@@ -131,14 +131,17 @@ def _save_checkpoint(model, logger, epoch, elapsed):
     folder = os.path.join(logger.output_dir, "pyt_save")
     os.makedirs(folder, exist_ok=True)
     files = {"model_file": "sb3_model_%d.zip" % model.num_timesteps}
-    _atomic_write(os.path.join(folder, files["model_file"]), model.save)
+    # _atomic_write hands over the open tmp file; SB3's save takes a binary file as well as a path.
+    _atomic_write(os.path.join(folder, files["model_file"]), model.save, binary=True)
     if getattr(model, "replay_buffer", None) is not None:   # off-policy
         files["buffer_file"] = "sb3_buffer_%d.npz" % model.num_timesteps
-        _atomic_write(os.path.join(folder, files["buffer_file"]),
-                      lambda path: _save_buffer(model.replay_buffer, path))
+        _atomic_write(os.path.join(folder, files["buffer_file"]), lambda f: _save_buffer(model.replay_buffer, f),
+                      binary=True)
     if model.get_vec_normalize_env() is not None:   # the Zoo's PPO: the running observation/return statistics
         files["normalize_file"] = "sb3_vecnormalize_%d.pkl" % model.num_timesteps
-        _atomic_write(os.path.join(folder, files["normalize_file"]), model.get_vec_normalize_env().save)
+        # VecNormalize.save pickles the object into a path it opens; the same pickle, into the open file.
+        _atomic_write(os.path.join(folder, files["normalize_file"]),
+                      lambda f: pickle.dump(model.get_vec_normalize_env(), f), binary=True)
     logger.save_checkpoint(dict(epoch=epoch, elapsed=elapsed, **files))
     for name in os.listdir(folder):
         if name.startswith("sb3_") and name not in files.values():   # older resume points, crashed writes
