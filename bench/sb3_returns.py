@@ -55,6 +55,7 @@ training, and the updates of the episode it cut.
 Needs stable-baselines3 (``bench/requirements.txt``); the package spinup_lite never imports it.
 """
 import os
+import pickle
 import sys
 import time
 
@@ -94,14 +95,13 @@ def _epoch_logger(logger_kwargs, config):
     return logger
 
 
-def _save_buffer(buffer, path):
-    """The filled rows of SB3's ReplayBuffer ``buffer`` (and where it stands) as a .npz file at ``path``."""
+def _save_buffer(buffer, f):
+    """The filled rows of SB3's ReplayBuffer ``buffer`` (and where it stands) as .npz data into the binary
+    file ``f``."""
     import numpy as np
 
     rows = buffer.buffer_size if buffer.full else buffer.pos
-    with open(path, "wb") as f:
-        np.savez(f, pos=buffer.pos, full=buffer.full,
-                 **{name: getattr(buffer, name)[:rows] for name in _BUFFER_ARRAYS})
+    np.savez(f, pos=buffer.pos, full=buffer.full, **{name: getattr(buffer, name)[:rows] for name in _BUFFER_ARRAYS})
 
 
 def _load_buffer(buffer, path):
@@ -131,14 +131,17 @@ def _save_checkpoint(model, logger, epoch, elapsed):
     folder = os.path.join(logger.output_dir, "pyt_save")
     os.makedirs(folder, exist_ok=True)
     files = {"model_file": "sb3_model_%d.zip" % model.num_timesteps}
-    _atomic_write(os.path.join(folder, files["model_file"]), model.save)
+    # _atomic_write hands over the open tmp file; SB3's save takes a binary file as well as a path.
+    _atomic_write(os.path.join(folder, files["model_file"]), model.save, binary=True)
     if getattr(model, "replay_buffer", None) is not None:   # off-policy
         files["buffer_file"] = "sb3_buffer_%d.npz" % model.num_timesteps
-        _atomic_write(os.path.join(folder, files["buffer_file"]),
-                      lambda path: _save_buffer(model.replay_buffer, path))
+        _atomic_write(os.path.join(folder, files["buffer_file"]), lambda f: _save_buffer(model.replay_buffer, f),
+                      binary=True)
     if model.get_vec_normalize_env() is not None:   # the Zoo's PPO: the running observation/return statistics
         files["normalize_file"] = "sb3_vecnormalize_%d.pkl" % model.num_timesteps
-        _atomic_write(os.path.join(folder, files["normalize_file"]), model.get_vec_normalize_env().save)
+        # VecNormalize.save pickles the object into a path it opens; the same pickle, into the open file.
+        _atomic_write(os.path.join(folder, files["normalize_file"]),
+                      lambda f: pickle.dump(model.get_vec_normalize_env(), f), binary=True)
     logger.save_checkpoint(dict(epoch=epoch, elapsed=elapsed, **files))
     for name in os.listdir(folder):
         if name.startswith("sb3_") and name not in files.values():   # older resume points, crashed writes
@@ -292,18 +295,24 @@ def _with_random_warmup(algorithm_class, start_steps):
     return WithRandomWarmup
 
 
-def _off_policy(algorithm, env_fn, ac_kwargs, seed, steps_per_epoch, epochs, start_steps, update_after,
-                num_test_episodes, max_ep_len, logger, **algorithm_kwargs):
-    """Train SB3's ``algorithm`` ('SAC' or 'TD3') with the shared off-policy settings."""
-    import stable_baselines3
-
+def _off_policy(model_class, env_fn, ac_kwargs, seed, steps_per_epoch, epochs, num_test_episodes, max_ep_len,
+                logger, **algorithm_kwargs):
+    """Train SB3's off-policy ``model_class`` (SAC, TD3, DQN) with one progress row per epoch and a test of
+    the deterministic (greedy) policy in each."""
     env, test_env = _make_env(env_fn, max_ep_len), _make_env(env_fn, max_ep_len)
-    model_class = _with_random_warmup(getattr(stable_baselines3, algorithm), start_steps)
-    model, state = _model(model_class, logger, seed, env, policy="MlpPolicy", learning_starts=update_after,
-                          train_freq=(1, "episode"), gradient_steps=-1,
+    model, state = _model(model_class, logger, seed, env, policy="MlpPolicy",
                           policy_kwargs=_policy_kwargs(ac_kwargs, on_policy=False), **algorithm_kwargs)
     callback = _rows_callback(logger, False, steps_per_epoch, epochs, state, test_env, num_test_episodes, seed)
     _learn(model, steps_per_epoch * epochs, callback)
+
+
+def _actor_critic(algorithm, start_steps, update_after, *args, **algorithm_kwargs):
+    """SB3's SAC or TD3 (``algorithm``) with the settings the two share here: random actions for ``start_steps``
+    steps, updates from ``update_after`` on, one per step, grouped at the end of each episode."""
+    import stable_baselines3
+
+    _off_policy(_with_random_warmup(getattr(stable_baselines3, algorithm), start_steps), *args,
+                learning_starts=update_after, train_freq=(1, "episode"), gradient_steps=-1, **algorithm_kwargs)
 
 
 def sb3_sac(env_fn, ac_kwargs=dict(), seed=0, steps_per_epoch=5000, epochs=100, replay_size=int(1e6), gamma=0.99,
@@ -311,8 +320,8 @@ def sb3_sac(env_fn, ac_kwargs=dict(), seed=0, steps_per_epoch=5000, epochs=100, 
             num_test_episodes=10, max_ep_len=1000, logger_kwargs=dict()):
     """SB3's SAC with spinup_lite's SAC settings (module docstring); one progress row per epoch."""
     logger = _epoch_logger(logger_kwargs, dict(locals(), algo="stable_baselines3.SAC"))
-    _off_policy("SAC", env_fn, ac_kwargs, seed, steps_per_epoch, epochs, start_steps, update_after,
-                num_test_episodes, max_ep_len, logger, learning_rate=lr, buffer_size=replay_size,
+    _actor_critic("SAC", start_steps, update_after, env_fn, ac_kwargs, seed, steps_per_epoch, epochs,
+                  num_test_episodes, max_ep_len, logger, learning_rate=lr, buffer_size=replay_size,
                 batch_size=batch_size, tau=1 - polyak, gamma=gamma, ent_coef=alpha)
 
 
@@ -329,10 +338,35 @@ def sb3_td3(env_fn, ac_kwargs=dict(), seed=0, steps_per_epoch=5000, epochs=100, 
     # SB3 adds the noise to actions scaled to [-1, 1]; spinup_lite in the env's units: the same for the
     # tasks here, whose action bounds are [-1, 1].
     noise = NormalActionNoise(np.zeros(act_dim), act_noise * np.ones(act_dim))
-    _off_policy("TD3", env_fn, ac_kwargs, seed, steps_per_epoch, epochs, start_steps, update_after,
-                num_test_episodes, max_ep_len, logger, learning_rate=pi_lr, buffer_size=replay_size,
+    _actor_critic("TD3", start_steps, update_after, env_fn, ac_kwargs, seed, steps_per_epoch, epochs,
+                  num_test_episodes, max_ep_len, logger, learning_rate=pi_lr, buffer_size=replay_size,
                 batch_size=batch_size, tau=1 - polyak, gamma=gamma, action_noise=noise,
                 policy_delay=policy_delay, target_policy_noise=target_noise, target_noise_clip=noise_clip)
+
+
+def sb3_dqn(env_fn, ac_kwargs=dict(), seed=0, steps_per_epoch=5000, epochs=10, replay_size=int(1e6), gamma=0.99,
+            lr=1e-4, batch_size=32, learning_starts=100, train_every=4, gradient_steps=1, target_update_every=10000,
+            polyak=None, eps_start=1.0, eps_end=0.05, eps_decay_steps=5000, max_grad_norm=10, num_test_episodes=10,
+            max_ep_len=1000, logger_kwargs=dict()):
+    """SB3's DQN given spinup_lite's DQN arguments (names and meanings of :func:`spinup_lite.dqn`; the defaults
+    are SB3's), one progress row per epoch with a greedy test.
+
+    The mapping back to SB3: lr -> learning_rate, replay_size -> buffer_size, train_every -> train_freq,
+    target_update_every -> target_update_interval (environment steps), polyak None -> tau 1 (a hard copy),
+    else tau = 1 - polyak, eps_start/eps_end -> exploration_initial_eps/exploration_final_eps, eps_decay_steps
+    -> exploration_fraction = eps_decay_steps / (steps_per_epoch * epochs). SB3 also acts uniformly at random
+    for its first ``learning_starts`` steps (whatever epsilon is then), always uses the Huber loss and plain
+    DQN (no Double, dueling or n-step), which is what the Zoo's settings run.
+    """
+    logger = _epoch_logger(logger_kwargs, dict(locals(), algo="stable_baselines3.DQN"))
+    from stable_baselines3 import DQN
+
+    _off_policy(DQN, env_fn, ac_kwargs, seed, steps_per_epoch, epochs, num_test_episodes, max_ep_len, logger,
+                learning_rate=lr, buffer_size=replay_size, learning_starts=learning_starts, batch_size=batch_size,
+                tau=1.0 if polyak is None else 1 - polyak, gamma=gamma, train_freq=train_every,
+                gradient_steps=gradient_steps, target_update_interval=target_update_every,
+                exploration_fraction=eps_decay_steps / (steps_per_epoch * epochs),
+                exploration_initial_eps=eps_start, exploration_final_eps=eps_end, max_grad_norm=max_grad_norm)
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -467,6 +501,8 @@ if __name__ == "__main__":
                   "sb3_td3": (returns_suite.OFF_POLICY, sb3_td3),
                   "sb3_ppo_zoo": (returns_suite.ON_POLICY, sb3_ppo_zoo),
                   "sb3_sac_zoo": (returns_suite.OFF_POLICY, sb3_sac_zoo),
-                  "sb3_td3_zoo": (returns_suite.OFF_POLICY, sb3_td3_zoo)}
-    sys.exit(returns_suite.main(algorithms=ALGORITHMS, default_envs=ENVS, prog="python bench/sb3_returns.py",
+                  "sb3_td3_zoo": (returns_suite.OFF_POLICY, sb3_td3_zoo),
+                  "sb3_dqn": (returns_suite.DISCRETE, sb3_dqn)}
+    sys.exit(returns_suite.main(algorithms=ALGORITHMS, default_envs=ENVS + returns_suite.DISCRETE_ENVS,
+                                prog="python bench/sb3_returns.py",
                                 description=__doc__.split("\n\n")[0]))

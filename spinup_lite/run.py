@@ -27,6 +27,7 @@ import shlex
 import sys
 
 import spinup_lite
+from spinup_lite.debug import bugs
 from spinup_lite.utils import interrupts
 from spinup_lite.utils.checks import NONE_ALLOWED
 from spinup_lite.utils.errors import UserError
@@ -425,6 +426,7 @@ def run_subcommand(name, argv):
 
 
 def _dispatch(argv):
+    bugs.from_environment()   # a misspelt SPINUP_LITE_BUGS stops here, before any run starts
     if not argv or argv[0] in ("-h", "--help", "help"):
         print(USAGE.format(algos=", ".join(ALGORITHMS), parallel=", ".join(PARALLEL_ALGORITHMS)), end="")
         return 0
