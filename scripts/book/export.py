@@ -184,6 +184,13 @@ def export(language: str, formats: list[str], out: Path, chapters: list[str] | N
     written = []
     if "pdf" in formats:
         started = time.monotonic()
+        # The printed pages typeset their maths with the MathJax the site serves from book/_vendor; without it
+        # the wait for typesetting below would last until its timeout (a fresh clone has no book/_vendor yet).
+        # A no-op when the pinned version is there.
+        if subprocess.run([str(REPO_ROOT / "scripts" / "book" / "fetch_mathjax.sh")], cwd=REPO_ROOT,
+                          stdout=subprocess.DEVNULL).returncode != 0:
+            raise ExportError("MathJax could not be fetched into book/_vendor (see the line above); the PDF "
+                              "needs it to typeset its maths: run scripts/book/fetch_mathjax.sh")
         site = sphinx_build(language, "singlehtml", work, parts)
         # singlehtml writes the book under the root chapter's name (book/en/about.html) but with links relative
         # to its output folder: the copy at the top of that folder is the one whose links work.

@@ -75,9 +75,7 @@ def epub_text(path: Path) -> str:
     return re.sub(r"<[^>]+>", " ", html).replace("&amp;", "&")
 
 
-@pytest.fixture(scope="module")
-def small_book(tmp_path_factory):
-    out = tmp_path_factory.mktemp("export")
+def build_small_book(out):
     for language, formats in (("zh", ["pdf", "epub"]), ("en", ["epub"])):
         result = subprocess.run([sys.executable, str(EXPORT), *formats, "--language", language,
                                  "--chapters", *CHAPTERS, "--out", str(out)],
@@ -86,20 +84,28 @@ def small_book(tmp_path_factory):
     return out
 
 
-def test_chinese_pdf_of_a_small_book(small_book):
+def check_chinese_pdf(small_book):
     path = small_book / "spinup-lite-zh.pdf"
     assert path.read_bytes().startswith(b"%PDF")
     check_contents(pdf_text(path), "zh", path.name)
     assert CJK_FONT in path.read_bytes(), "the Chinese text is not set in Noto Sans CJK SC"
 
 
-@pytest.mark.parametrize("language", ["en", "zh"])
-def test_epub_of_a_small_book(small_book, language):
+def check_epub(small_book, language):
     path = small_book / f"spinup-lite-{language}.epub"
     check_contents(epub_text(path), language, path.name)
     with zipfile.ZipFile(path) as book:
         opf = next(book.read(name).decode() for name in book.namelist() if name.endswith(".opf"))
     assert f"<dc:language>{'zh-CN' if language == 'zh' else 'en'}</dc:language>" in opf
+
+
+def test_pdf_and_epubs_of_a_small_book(tmp_path):
+    """One test, not three sharing a fixture: pytest-xdist spreads a module's tests over its workers, and each
+    worker then built the same small book again (twice the cost of the slowest test of the suite)."""
+    small_book = build_small_book(tmp_path)
+    check_chinese_pdf(small_book)
+    check_epub(small_book, "en")
+    check_epub(small_book, "zh")
 
 
 def test_an_unknown_chapter_is_refused_in_one_line():

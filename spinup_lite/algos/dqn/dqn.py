@@ -136,7 +136,9 @@ def clip_grad_norm(params, max_norm):
     that function: it first groups the tensors by device and dtype in Python on every call, which cost about
     as much as the backward pass of DQN's small networks (profiled on CartPole); here it is three calls.
     """
-    grads = [p.grad for p in params]
+    grads = [p.grad for p in params if p.grad is not None]   # as torch's: parameters without a gradient are skipped
+    if not grads:
+        return
     with torch.no_grad():
         total_norm = torch.linalg.vector_norm(torch.stack(torch._foreach_norm(grads)))
         torch._foreach_mul_(grads, torch.clamp(max_norm / (total_norm + 1e-6), max=1.0))
