@@ -499,6 +499,8 @@ def main(argv=None):
             return failure.code  # the message was printed when it happened
         except KeyboardInterrupt as interrupt:
             print("spinup_lite: interrupted: %s" % interruption_line(interrupt, argv), file=sys.stderr, flush=True)
+            if from_command_line:
+                interrupts.exit_after_answer(interrupts.INTERRUPTED_EXIT)
             return interrupts.INTERRUPTED_EXIT
 
 

@@ -18,6 +18,7 @@ every process has one fixed answer instead:
 A process started by a launcher is started with SIGINT blocked (:func:`sigint_blocked`): a Ctrl-C during its
 start-up then waits, pending, until the process has chosen its answer, instead of meeting Python's default.
 """
+import atexit
 import contextlib
 import os
 import signal
@@ -76,6 +77,24 @@ def exit_quietly_on_sigint():
     if signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:
         signal.signal(signal.SIGINT, _exit_at_once)
     _unblock_sigint()
+
+
+def exit_after_answer(code):
+    """End a launcher that has answered a Ctrl-C with its one line: exit handlers run, streams are flushed,
+    and the exit status is ``code``, whatever the interpreter noted about the interrupt.
+
+    Why not ``sys.exit(code)``: when the ``KeyboardInterrupt`` was raised inside code that an extension ran
+    through ``PyRun_String`` (it happens while torch and gymnasium are imported), CPython remembers it as
+    unhandled even though the launcher caught it, and at exit kills its own process with SIGINT: status -2
+    instead of 130 after the right line (seen in the start-up moment of tests/test_run_faults.py).
+    """
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except Exception:  # noqa: BLE001 - nothing here may stop the exit
+            pass
+    os._exit(code)
 
 
 def _do_nothing(signum, frame):
