@@ -112,6 +112,28 @@ def check_gradient(values, expected, what, *, atol=1e-4, rtol=1e-3, missing_hint
         what, float(np.linalg.norm(values)), expected_norm, float(error.max()))
 
 
+def check_against_variants(meta, values, variants, what, *, atol, rtol, shape_hint=None):
+    """:func:`check_values` against ``variants["reference"]``; each other entry of ``variants`` (the value a
+    likely mistake gives, keyed by the text that names it) that differs from the reference is offered as a
+    diagnosis when the answer matches it."""
+    variants = dict(variants)
+    expected = variants.pop("reference")
+    mistakes = [(text, value) for text, value in variants.items() if not close(value, expected, atol, rtol)]
+    return check_values(meta, values, expected, what, atol=atol, rtol=rtol, shape_hint=shape_hint,
+                        mistakes=mistakes)
+
+
+def without_gradient(result, meta, failure):
+    """A passed value check ``result`` (``(passed, message)``) passes only if the checked tensor, described by
+    ``meta``, carries no gradient; ``failure`` is the message otherwise."""
+    passed, message = result
+    if not passed:
+        return result
+    if meta.get("requires_grad"):
+        return False, failure
+    return True, message + "\nand it carries no gradient"
+
+
 def combine(*parts):
     """Combine ``(passed, message)`` pairs: passed if all passed, messages one per line."""
     return all(p for p, _ in parts), "\n".join(m for _, m in parts)

@@ -114,23 +114,16 @@ def _shape_hint(batch):
 
 
 def evaluate_target(case, meta, arrays):
-    variants = target_variants(case)
-    expected = variants.pop("reference")
-    mistakes = [(name, value) for name, value in variants.items() if not compare.close(value, expected, ATOL, RTOL)]
-    return compare.check_values(meta.get("target"), arrays.get("target"), expected,
-                                "target y = r + gamma (1 - d) min(Q1_targ, Q2_targ)(s', a'(s'))",
-                                atol=ATOL, rtol=RTOL, shape_hint=_shape_hint(case["rew"].shape[0]),
-                                mistakes=mistakes)
+    return compare.check_against_variants(meta.get("target"), arrays.get("target"), target_variants(case),
+                                          "target y = r + gamma (1 - d) min(Q1_targ, Q2_targ)(s', a'(s'))",
+                                          atol=ATOL, rtol=RTOL, shape_hint=_shape_hint(case["rew"].shape[0]))
 
 
 def evaluate_target_no_grad(case, meta, arrays):
-    passed, message = evaluate_target(case, meta, arrays)
-    if not passed:
-        return False, message
-    if meta["target"].get("requires_grad"):
-        return False, ("the target carries a gradient (requires_grad=True); compute it under torch.no_grad() so "
-                       "that the Q loss never trains the target networks")
-    return True, message + "\nand it carries no gradient"
+    return compare.without_gradient(
+        evaluate_target(case, meta, arrays), meta.get("target"),
+        "the target carries a gradient (requires_grad=True); compute it under torch.no_grad() so that the Q loss "
+        "never trains the target networks")
 
 
 def _loss_and_grads(case, loss_fn):

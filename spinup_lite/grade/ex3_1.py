@@ -63,23 +63,17 @@ def _shape_hint(batch, n_actions):
 
 
 def evaluate_target(case, meta, arrays):
-    variants = target_variants(case)
-    expected = variants.pop("reference")
-    mistakes = [(text, value) for text, value in variants.items() if not compare.close(value, expected, ATOL, RTOL)]
-    return compare.check_values(meta.get("target"), arrays.get("target"), expected,
-                                "Double DQN target y = r + gamma (1 - d) Q_targ(s', argmax_a Q(s', a))",
-                                atol=ATOL, rtol=RTOL, shape_hint=_shape_hint(*case["q_next_online"].shape),
-                                mistakes=mistakes)
+    return compare.check_against_variants(
+        meta.get("target"), arrays.get("target"), target_variants(case),
+        "Double DQN target y = r + gamma (1 - d) Q_targ(s', argmax_a Q(s', a))",
+        atol=ATOL, rtol=RTOL, shape_hint=_shape_hint(*case["q_next_online"].shape))
 
 
 def evaluate_target_no_grad(case, meta, arrays):
-    passed, message = evaluate_target(case, meta, arrays)
-    if not passed:
-        return False, message
-    if meta["target"].get("requires_grad"):
-        return False, ("the target carries a gradient (requires_grad=True): compute it under torch.no_grad() or "
-                       "from detached Q-values, so that the loss never pushes the target itself")
-    return True, message + "\nand it carries no gradient"
+    return compare.without_gradient(
+        evaluate_target(case, meta, arrays), meta.get("target"),
+        "the target carries a gradient (requires_grad=True): compute it under torch.no_grad() or from detached "
+        "Q-values, so that the loss never pushes the target itself")
 
 
 def evaluate_inputs_unchanged(case, meta, arrays):
