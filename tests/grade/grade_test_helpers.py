@@ -4,6 +4,15 @@ import os
 REPO_ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
+def edited_source(path, old, new):
+    """The source of the file at ``path`` with one piece ``old`` replaced by ``new``: a plausible wrong answer
+    made from a reference solution (``old`` must be there, so a changed solution cannot make a test vacuous)."""
+    with open(path) as f:
+        source = f.read()
+    assert old in source, old
+    return source.replace(old, new)
+
+
 def by_name(report):
     """The report's results as a dict: check name -> CheckResult."""
     return {r.name: r for r in report.results}

@@ -3,7 +3,7 @@ criterion on the reference solution and the template at zero: exercises/test_exe
 notebooks.)"""
 import os
 
-from grade_test_helpers import REPO_ROOT, by_name
+from grade_test_helpers import REPO_ROOT, by_name, edited_source
 
 from spinup_lite.grade import grade_file
 
@@ -11,10 +11,7 @@ SOLUTION = os.path.join(REPO_ROOT, "solutions/problem_set_1/exercise1_2.py")
 
 
 def solution_with(old, new):
-    with open(SOLUTION) as f:
-        source = f.read()
-    assert old in source, old
-    return source.replace(old, new)
+    return edited_source(SOLUTION, old, new)
 
 
 def test_reference_solution_passes_every_structural_check():

@@ -2,7 +2,7 @@
 and the template at zero: exercises/test_exercises.py, run with the notebooks.)"""
 import os
 
-from grade_test_helpers import REPO_ROOT, by_name
+from grade_test_helpers import REPO_ROOT, by_name, edited_source
 
 from spinup_lite.grade import grade_file
 
@@ -13,10 +13,7 @@ LOSS_Q_CHECK = "compute_loss_q: value, and gradients reach q1 and q2 only"
 
 def solution_with(old, new):
     """The solution's source with one line changed, i.e. a plausible wrong answer."""
-    with open(SOLUTION) as f:
-        source = f.read()
-    assert old in source, old
-    return source.replace(old, new)
+    return edited_source(SOLUTION, old, new)
 
 
 def test_q_values_of_shape_batch_by_one_are_caught(submit):

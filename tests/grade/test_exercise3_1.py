@@ -2,7 +2,7 @@
 slip, named. (The reference solution at full marks and the template at zero: exercises/test_exercises.py.)"""
 import os
 
-from grade_test_helpers import REPO_ROOT, by_name
+from grade_test_helpers import REPO_ROOT, by_name, edited_source
 
 SOLUTION = os.path.join(REPO_ROOT, "solutions/problem_set_3/exercise3_1.py")
 VALUES_CHECK = "double_dqn_target: random batch (batch 32, 4 actions)"
@@ -10,10 +10,7 @@ VALUES_CHECK = "double_dqn_target: random batch (batch 32, 4 actions)"
 
 def solution_with(old, new):
     """The solution's source with one piece changed, i.e. a plausible wrong answer."""
-    with open(SOLUTION) as f:
-        source = f.read()
-    assert old in source, old
-    return source.replace(old, new)
+    return edited_source(SOLUTION, old, new)
 
 
 def test_plain_dqn_target_is_named(submit):
