@@ -485,10 +485,10 @@ def interruption_line(interrupt, argv):
 def main(argv=None):
     """The ``spinup-lite`` command. Returns the exit code: 0, 2 for a usage error, 130 after Ctrl-C, or a failed
     run's code."""
-    from_command_line = argv is None   # then the process exits right after: a later Ctrl-C stays ignored
+    from_command_line = argv is None   # then the process ends here after a Ctrl-C (exit_after_answer)
     argv = sys.argv[1:] if argv is None else list(argv)
     # The first Ctrl-C stops the run, a second one cannot cut this short.
-    with interrupts.raise_once_on_sigint(ignore_after_answer=from_command_line):
+    with interrupts.raise_once_on_sigint():
         try:
             interrupts.release_held_sigint()   # a Ctrl-C held back while this module loaded is raised here
             return _dispatch(argv)

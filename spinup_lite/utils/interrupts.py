@@ -111,25 +111,17 @@ def ignore_sigint():
     _unblock_sigint()
 
 
-_answered = []   # holds True once _raise_once has fired in this process
-
-
 def _raise_once(signum, frame):
     signal.signal(signal.SIGINT, signal.SIG_IGN)   # a second Ctrl-C while stopping changes nothing
-    _answered.append(True)
     raise KeyboardInterrupt
 
 
 @contextlib.contextmanager
-def raise_once_on_sigint(ignore_after_answer=False):
+def raise_once_on_sigint():
     """Meanwhile the first SIGINT raises ``KeyboardInterrupt`` and later ones are ignored; the handler that
     was there before comes back at the end. A SIGINT held back by the caller stays held until it calls
-    :func:`release_held_sigint`.
-
-    ``ignore_after_answer=True`` (for a process that exits right after this block, as the launcher does):
-    once a Ctrl-C has been answered, SIGINT stays ignored after the block too. Otherwise a second Ctrl-C
-    that comes between the end of the block and the exit meets Python's default handler again, and the
-    process that has already printed its one line dies of SIGINT (status -2) with a traceback.
+    :func:`release_held_sigint`. A launcher that ends inside the block (:func:`exit_after_answer`) keeps
+    ignoring a second Ctrl-C until it has exited.
 
     Nothing changes where SIGINT is ignored already (a launcher started with ``nohup``, or in the background
     of a script): such a process was asked not to stop on Ctrl-C.
@@ -145,9 +137,8 @@ def raise_once_on_sigint(ignore_after_answer=False):
     # `python -m spinup_lite.run` held SIGINT back while it loaded. It is not released here: a Ctrl-C that
     # came meanwhile would raise inside this generator, before the caller's `try` (a traceback); the caller
     # releases it with release_held_sigint() inside its `try`.
-    del _answered[:]
     try:
         yield
     finally:
-        if installed and not (ignore_after_answer and _answered):
+        if installed:
             signal.signal(signal.SIGINT, previous)

@@ -15,10 +15,11 @@ def default_sigint():
     signal.signal(signal.SIGINT, previous)
 
 
-def _ctrl_c_inside(**options):
-    """Send SIGINT to this thread inside raise_once_on_sigint; returns whether KeyboardInterrupt was raised."""
-    raised = False
-    with interrupts.raise_once_on_sigint(**options):
+def _ctrl_c_inside():
+    """Send SIGINT twice to this thread inside raise_once_on_sigint; returns whether KeyboardInterrupt was
+    raised and the SIGINT handler in force right after it, inside the block."""
+    raised, handler_after = False, None
+    with interrupts.raise_once_on_sigint():
         try:
             signal.pthread_kill(threading.get_ident(), signal.SIGINT)
             signal.pthread_kill(threading.get_ident(), signal.SIGINT)   # the second one: ignored
@@ -26,21 +27,23 @@ def _ctrl_c_inside(**options):
                 os.getpid()
         except KeyboardInterrupt:
             raised = True
-    return raised
+        handler_after = signal.getsignal(signal.SIGINT)
+    return raised, handler_after
 
 
 def test_the_handler_before_comes_back_after_the_block(default_sigint):
-    assert _ctrl_c_inside() is True
+    assert _ctrl_c_inside()[0] is True
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
 
 
-def test_the_launcher_keeps_ignoring_sigint_once_it_has_answered_one(default_sigint):
-    # A second Ctrl-C between the block's end and the exit must not kill the launcher that printed its line.
-    assert _ctrl_c_inside(ignore_after_answer=True) is True
-    assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+def test_once_a_ctrl_c_is_answered_the_next_ones_are_ignored_until_the_block_ends(default_sigint):
+    # The launcher prints its line and exits inside the block (exit_after_answer): a second Ctrl-C meanwhile
+    # must not kill it.
+    raised, handler_after = _ctrl_c_inside()
+    assert raised is True and handler_after is signal.SIG_IGN
 
 
-def test_without_a_ctrl_c_the_launcher_gets_its_handler_back(default_sigint):
-    with interrupts.raise_once_on_sigint(ignore_after_answer=True):
-        pass
+def test_without_a_ctrl_c_the_handler_is_kept(default_sigint):
+    with interrupts.raise_once_on_sigint():
+        assert signal.getsignal(signal.SIGINT) is not signal.default_int_handler
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
