@@ -53,12 +53,23 @@ def build(source: Path, output: Path) -> subprocess.CompletedProcess:
     )
 
 
-def test_pages_link_to_their_twins(tmp_path):
-    source, output = tmp_path / "src", tmp_path / "out"
-    write_project(source, {"book/en/about": "About", "book/zh/about": "关于"})
+@pytest.fixture(scope="module")
+def built_twins(tmp_path_factory):
+    """One strict build shared by the two tests that read a good project: the pages ``about`` (twin links)
+    and ``a``, ``b`` (previous/next links), in both languages, in this toctree order. zh/a still comes right
+    after en/b, so the previous/next test sees the cross-language neighbours it checks for. One Sphinx run
+    instead of two (each is an interpreter start and a Sphinx import)."""
+    root = tmp_path_factory.mktemp("twins")
+    source, output = root / "src", root / "out"
+    write_project(source, {"book/en/about": "About", "book/zh/about": "关于",
+                           "book/en/a": "A", "book/en/b": "B", "book/zh/a": "甲", "book/zh/b": "乙"})
     result = build(source, output)
     assert result.returncode == 0, result.stderr
+    return output
 
+
+def test_pages_link_to_their_twins(built_twins):
+    output = built_twins
     english = (output / "book/en/about.html").read_text(encoding="utf-8")
     chinese = (output / "book/zh/about.html").read_text(encoding="utf-8")
     assert 'href="../zh/about.html"' in english and "阅读中文版" in english
@@ -78,11 +89,8 @@ def test_missing_twin_fails_a_strict_build(tmp_path):
     assert "book/zh/lonely" in result.stderr and "no twin" in result.stderr
 
 
-def test_previous_next_links_stay_within_one_language(tmp_path):
-    source, output = tmp_path / "src", tmp_path / "out"
-    write_project(source, {"book/en/a": "A", "book/en/b": "B", "book/zh/a": "甲", "book/zh/b": "乙"})
-    result = build(source, output)
-    assert result.returncode == 0, result.stderr
+def test_previous_next_links_stay_within_one_language(built_twins):
+    output = built_twins
     last_english = (output / "book/en/b.html").read_text(encoding="utf-8")
     first_chinese = (output / "book/zh/a.html").read_text(encoding="utf-8")
     # Without the extension, the toctree order would make zh/a the "next" page of en/b.
