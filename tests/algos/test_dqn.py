@@ -361,8 +361,11 @@ def test_dqn_learns_cartpole(tmp_path):
 
 
 
-# The three options together, with Polyak-averaged targets and one gradient step every 2 env steps.
-CARTPOLE_RAINBOW_LIKE = dict(ac_kwargs=dict(hidden_sizes=(64, 64)), steps_per_epoch=2500, epochs=12, lr=1e-3,
+# The three options together, with Polyak-averaged targets and one gradient step every 2 env steps. 11 epochs:
+# with seed 0 the greedy returns per epoch were [103, 157, 158, 205, 172, 197, 220, 315, 376, 500, 500, 500] at
+# 12, so the 12th added nothing but CI time; 11 keeps one epoch of margin after the first 500 (nothing in the run
+# depends on the number of epochs: the first 11 rows are those of the 12-epoch run).
+CARTPOLE_RAINBOW_LIKE = dict(ac_kwargs=dict(hidden_sizes=(64, 64)), steps_per_epoch=2500, epochs=11, lr=1e-3,
                              batch_size=64, learning_starts=1000, train_every=2, gradient_steps=1, polyak=0.99,
                              eps_decay_steps=5000, eps_end=0.02, num_test_episodes=5)
 

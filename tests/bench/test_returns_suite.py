@@ -122,7 +122,11 @@ def test_bad_environment_is_a_one_line_error():
 # Stopped with SIGKILL, started again: nothing lost, nothing done twice
 # ----------------------------------------------------------------------------------------------------------
 
-def test_killed_suite_continues_where_it_stopped(tmp_path):
+def test_killed_suite_continues_where_it_stopped(tmp_path, capfd, monkeypatch):
+    """The suite that is killed is a real process (SIGKILL is the point). The two commands after it, to which no
+    fault is made, call the suite's ``main`` in this process, as test_run_faults.py does: their training still
+    runs in its own subprocess, whose output reaches the same file descriptors, but their launcher does not
+    pay another interpreter start and torch import."""
     data_dir = str(tmp_path / "bench")
     epochs = 15
     args = ["--budget", "smoke", "--algos", "ppo", "--envs", "CartPole-v1", "--seeds", "0", "1",
@@ -155,20 +159,23 @@ def test_killed_suite_continues_where_it_stopped(tmp_path):
     state, done, _ = run_state(second, epochs)
     assert state == "partial" and 2 <= done < epochs
 
-    again = subprocess.run(_command(SUITE, *args), capture_output=True, text=True, env=_env())
-    assert again.returncode == 0, again.stdout[-2000:] + again.stderr[-2000:]
-    assert "done     ppo_cartpole-v1_s0" in again.stdout
-    assert "left     ppo_cartpole-v1_s1" in again.stdout and "continues from its checkpoint" in again.stdout
-    assert "ppo_cartpole-v1_s1 finished (continued from its checkpoint)" in again.stdout
-    assert "Resuming from the end of epoch" in again.stdout
+    monkeypatch.setenv("OMP_NUM_THREADS", os.environ.get("OMP_NUM_THREADS", "1"))   # main() sets a default
+    capfd.readouterr()
+    code = _load_suite().main(args)
+    again = capfd.readouterr()
+    assert code == 0, again.out[-2000:] + again.err[-2000:]
+    assert "done     ppo_cartpole-v1_s0" in again.out
+    assert "left     ppo_cartpole-v1_s1" in again.out and "continues from its checkpoint" in again.out
+    assert "ppo_cartpole-v1_s1 finished (continued from its checkpoint)" in again.out
+    assert "Resuming from the end of epoch" in again.out
     assert _progress(first) == first_rows                 # the finished run was not touched
     second_rows = _progress(second)
     assert _column(second_rows, "Epoch") == list(range(epochs))   # every epoch once, in order
     assert _column(second_rows, "TotalEnvInteracts") == [200.0 * (epoch + 1) for epoch in range(epochs)]
 
     # A third time: nothing left to do.
-    third = subprocess.run(_command(SUITE, *args), capture_output=True, text=True, env=_env())
-    assert third.returncode == 0 and "Nothing to start" in third.stdout
+    code = _load_suite().main(args)
+    assert code == 0 and "Nothing to start" in capfd.readouterr().out
 
 
 # ----------------------------------------------------------------------------------------------------------
