@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import importlib
 import inspect
+import sys
 
 import pytest
 import torch
@@ -81,6 +82,10 @@ def test_every_learning_test_is_listed():
         if path.name == pathlib.Path(__file__).name or "learning" not in path.read_text(encoding="utf-8"):
             continue
         module_name = ".".join(("tests",) + path.relative_to(tests_root).with_suffix("").parts)
+        # As pytest imports a test module: its folder on sys.path, for the modules that import a neighbour
+        # (test_glossary imports test_page_rules); without it this test failed when run on its own.
+        if str(path.parent) not in sys.path:
+            sys.path.insert(0, str(path.parent))
         module = importlib.import_module(module_name)
         for name, function in vars(module).items():
             marks = getattr(function, "pytestmark", [])
