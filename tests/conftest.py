@@ -9,7 +9,7 @@ import torch
 os.environ.setdefault("MUJOCO_GL", "egl")
 torch.set_num_threads(1)
 
-# Seconds per test module in a quiet run, slowest first: ``python scripts/test_durations.py LOG >
+# Seconds per test module in a quiet run, slowest first: ``python scripts/record_durations.py LOG >
 # tests/durations.txt``, where LOG is the output of ``pytest tests --durations=0`` (scripts/test.sh's command).
 DURATIONS_FILE = Path(__file__).with_name("durations.txt")
 

@@ -21,7 +21,7 @@ def test_the_recorded_seconds_name_modules_of_this_suite(tmp_path):
 
     root = pathlib.Path(__file__).resolve().parent.parent
     seconds = read_module_seconds(root / "tests" / "durations.txt")
-    assert seconds, "tests/durations.txt is empty (python scripts/test_durations.py LOG > tests/durations.txt)"
+    assert seconds, "tests/durations.txt is empty (python scripts/record_durations.py LOG > tests/durations.txt)"
     missing = [module for module in seconds if not (root / module).is_file()]
     # A module that was renamed or removed keeps no stale line: regenerate the file (command above).
     assert not missing, missing
@@ -38,8 +38,8 @@ def test_the_script_sums_setup_call_and_teardown_per_module():
     import importlib.util
     import pathlib
 
-    path = pathlib.Path(__file__).resolve().parent.parent / "scripts" / "test_durations.py"
-    spec = importlib.util.spec_from_file_location("test_durations", path)
+    path = pathlib.Path(__file__).resolve().parent.parent / "scripts" / "record_durations.py"
+    spec = importlib.util.spec_from_file_location("record_durations", path)
     script = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(script)
     log = ["============ slowest durations ============",
