@@ -53,7 +53,7 @@ browser-check:
 	python scripts/book/browser_check.py
 
 # Offline copies (no TeX needed: the PDF is the one-page HTML book printed by the browser check's Chromium).
-# When the site has been built, the files are also copied to _build/html/downloads/, which the landing page links.
+# `make book` afterwards links them from the landing page (copied into _build/html/downloads/); without them the page says to run this.
 pdf: setup
 	scripts/book/export.sh pdf
 

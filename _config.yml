@@ -97,6 +97,9 @@ sphinx:
     bilingual_search: book/_ext
     # {execution-report}: each chapter's execution time and when it last ran, from the nbval run's records.
     execution_report: book/_ext
+    # {offline-files}: the landing page links the PDF and EPUB files that `make pdf epub` has built (copied
+    # into the site's downloads/), and names that command for those not built.
+    offline_files: book/_ext
   config:
     # {footcite} makes footnote references that myst-parser does not see defined in the Markdown; it would
     # warn on every citation (undefined keys are still reported, by sphinxcontrib-bibtex). Without the

@@ -36,7 +36,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
-import re
 import shutil
 import socket
 import subprocess
@@ -117,14 +116,9 @@ def site_pages(site: Path) -> list[Path]:
     return sorted(page for page in site.rglob("*.html") if "_static" not in page.relative_to(site).parts)
 
 
-#: The offline files the landing page links, built by `make pdf` / `make epub` (scripts/book/export.py), not by
-#: `make book`: a link to one of them that is not built yet is reported as such, not as a broken link.
-EXPORT_LINK = re.compile(r"(^|/)downloads/spinup-lite-(en|zh)\.(pdf|epub)$")
-
-
 def crawl_links(site: Path) -> list[str]:
     """Return a list of problems: broken internal links and resources loaded from other hosts."""
-    problems, unbuilt_exports = [], set()
+    problems = []
     pages = site_pages(site)
     parsed = {page: parse_page(page) for page in pages}
     for page, collector in parsed.items():
@@ -144,9 +138,6 @@ def crawl_links(site: Path) -> list[str]:
                 if target.is_dir():
                     target = target / "index.html"
             if not target.is_file():
-                if EXPORT_LINK.search(parts.path):
-                    unbuilt_exports.add(target.name)
-                    continue
                 problems.append(f"{where}: broken link {url!r} (no file {target})")
                 continue
             fragment = unquote(parts.fragment)
@@ -156,8 +147,6 @@ def crawl_links(site: Path) -> list[str]:
                     problems.append(f"{where}: link {url!r} points to a missing anchor #{fragment}")
     if not pages:
         problems.append(f"no HTML pages under {site}: run `make book` first")
-    if unbuilt_exports:
-        print(f"note: not checked, not built yet (`make pdf epub`): {', '.join(sorted(unbuilt_exports))}")
     return problems
 
 

@@ -9,16 +9,17 @@
 Each language is a book of its own: its chapters in the order of _toc.yml, then the terminology table. The
 pages' outputs come from the build's jupyter-cache (scripts/book/execute.py fills it; nothing runs here).
 
-* EPUB: Sphinx's own ``epub`` builder. Maths stays MathJax (the book's MathJax is packed with it): readers
-  that run scripts typeset it, the others show the TeX source. An animated GIF stays a GIF (EPUB 3 allows
+* EPUB: Sphinx's own ``epub`` builder, every equation converted to MathML at build time
+  (book/_ext/epub_mathml.py), since most EPUB readers run no scripts and MathJax would leave them the TeX
+  source; an equation that cannot be converted is shown as TeX, marked, and listed. An animated GIF stays a GIF (EPUB 3 allows
   it; a reader that does not animate shows its first frame).
 * PDF: the book as one HTML page (``singlehtml``), printed by the headless Chromium the browser check
   drives (scripts/book/browser_check.py's WebDriver client), once MathJax has typeset every equation. The
   print shows each GIF's first frame, the page's CJK text in the site's font (Noto Sans CJK SC, embedded),
   and code cells with their outputs. No TeX installation is needed (DESIGN.md says why this route).
 
-The files are also copied to ``_build/html/downloads/`` when the site has been built, where the landing
-page links them.
+``make book`` then links them from the site's landing page (book/_ext/offline_files.py copies them into
+the site); the site built without them names the command instead of linking files that do not exist.
 """
 
 from __future__ import annotations
@@ -42,9 +43,9 @@ import browser_check  # noqa: E402  (its WebDriver client, Chromium options and 
 LANGUAGES = ("en", "zh")
 FORMATS = ("pdf", "epub")
 EXPORT_DIR = REPO_ROOT / "_build" / "export"
-SITE_DOWNLOADS = REPO_ROOT / "_build" / "html" / "downloads"
 TITLES = {"en": "Spinning Up Lite: deep reinforcement learning, step by step",
           "zh": "Spinning Up Lite：循序渐进学深度强化学习"}
+FALLBACKS = "mathml-fallbacks.txt"  # book/_ext/epub_mathml.py: the equations it could not convert
 BOOK_LANGUAGE = {"en": "en", "zh": "zh_CN"}  # Sphinx's `language`: EPUB metadata and Sphinx's own labels
 
 
@@ -97,6 +98,10 @@ def write_config(language: str, path: Path) -> None:
     sphinx = config.setdefault("sphinx", {}).setdefault("config", {})
     sphinx["language"] = BOOK_LANGUAGE[language]
     sphinx["html_css_files"] = [*sphinx.get("html_css_files", []), "export.css"]
+    # The EPUB's maths as MathML (book/_ext/epub_mathml.py), the PDF's typeset by MathJax.
+    config["sphinx"]["local_extensions"]["epub_mathml"] = str(REPO_ROOT / "book" / "_ext")
+    sphinx["html_math_renderer"] = "mathjax"
+    sphinx["epub_math_renderer"] = "mathml"
     sphinx.update({
         "epub_basename": f"spinup-lite-{language}",
         "epub_title": TITLES[language],
@@ -106,7 +111,7 @@ def write_config(language: str, path: Path) -> None:
         "epub_language": "zh-CN" if language == "zh" else "en",
         "epub_show_urls": "no",
         "epub_exclude_files": ["search.html", "genindex.html"],
-        # The .ipynb downloads and MathJax's unused parts are not book content (the epub builder warns about
+        # The .ipynb downloads are not book content (the epub builder warns about
         # files it has no media type for); a book of one language has no twin pages.
         "suppress_warnings": [*sphinx.get("suppress_warnings", []), "epub.unknown_project_files", "twin_links.missing"],
     })
@@ -203,12 +208,16 @@ def export(language: str, formats: list[str], out: Path, chapters: list[str] | N
               f"{target.stat().st_size / 1e6:.1f} MB in {time.monotonic() - started:.0f} s")
     if "epub" in formats:
         started = time.monotonic()
-        built = sphinx_build(language, "epub", work, parts) / file_name(language, "epub")
+        built = sphinx_build(language, "epub", work, parts)
         target = out / file_name(language, "epub")
-        shutil.copy2(built, target)
+        shutil.copy2(built / file_name(language, "epub"), target)
         written.append(target)
         print(f"{target.relative_to(REPO_ROOT) if target.is_relative_to(REPO_ROOT) else target}: "
               f"{target.stat().st_size / 1e6:.1f} MB in {time.monotonic() - started:.0f} s")
+        fallbacks = (built / FALLBACKS).read_text(encoding="utf-8").splitlines()
+        if fallbacks:
+            print(f"  {len(fallbacks)} equation(s) shown as TeX, not MathML (list: {built / FALLBACKS}):",
+                  *fallbacks[:10], sep="\n    ")
     return written
 
 
@@ -229,11 +238,8 @@ def main(argv: list[str] | None = None) -> int:
     except ExportError as error:
         print(f"export.py: error: {error}", file=sys.stderr)
         return 2
-    if out == EXPORT_DIR and SITE_DOWNLOADS.parent.is_dir() and args.chapters is None:
-        SITE_DOWNLOADS.mkdir(exist_ok=True)
-        for path in written:
-            shutil.copy2(path, SITE_DOWNLOADS / path.name)
-        print(f"copied to {SITE_DOWNLOADS.relative_to(REPO_ROOT)}/ (the landing page links them)")
+    if out == EXPORT_DIR and args.chapters is None:
+        print("`make book` links them from the site's landing page (book/_ext/offline_files.py)")
     return 0
 
 

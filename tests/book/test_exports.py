@@ -10,6 +10,7 @@ font. Files of the whole course that `make pdf` / `make epub` left in _build/exp
 
 from __future__ import annotations
 
+import html
 import re
 import subprocess
 import sys
@@ -71,8 +72,8 @@ def epub_text(path: Path) -> str:
     with zipfile.ZipFile(path) as book:
         assert book.read("mimetype") == b"application/epub+zip"
         names = [name for name in book.namelist() if name.endswith((".xhtml", ".html"))]
-        html = " ".join(book.read(name).decode("utf-8") for name in names)
-    return re.sub(r"<[^>]+>", " ", html).replace("&amp;", "&")
+        markup = " ".join(book.read(name).decode("utf-8") for name in names)
+    return html.unescape(re.sub(r"<[^>]+>", " ", markup))
 
 
 def build_small_book(out):
@@ -97,6 +98,16 @@ def check_epub(small_book, language):
     with zipfile.ZipFile(path) as book:
         opf = next(book.read(name).decode() for name in book.namelist() if name.endswith(".opf"))
     assert f"<dc:language>{'zh-CN' if language == 'zh' else 'en'}</dc:language>" in opf
+    # The maths as MathML (book/_ext/epub_mathml.py), declared as EPUB 3 wants, none of it left as TeX.
+    page = f"book/{language}/notation.xhtml"
+    assert re.search(rf'href="{page}" media-type="application/xhtml\+xml" properties="mathml"', opf), opf
+    with zipfile.ZipFile(path) as book:
+        notation = book.read(page).decode("utf-8")
+        assert not [name for name in book.namelist() if "mathjax" in name.lower()], "MathJax packed in the EPUB"
+    assert notation.count('<math xmlns="http://www.w3.org/1998/Math/MathML"') >= 20
+    assert "math-tex-fallback" not in notation and "\\tau" not in notation
+    fallbacks = small_book / f"work-{language}" / "_build" / "epub" / "mathml-fallbacks.txt"
+    assert fallbacks.read_text(encoding="utf-8") == "", f"equations shown as TeX:\n{fallbacks.read_text()}"
 
 
 def test_pdf_and_epubs_of_a_small_book(tmp_path):
