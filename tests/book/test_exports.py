@@ -5,7 +5,8 @@ exported here: the Chinese PDF and both EPUBs (the English PDF goes through the 
 language's table of contents). Each file is opened (the PDF's text through pdftotext or tests/book/pdf_text.py,
 the EPUB as the zip it is) and must hold a chapter title, an equation's text, Chinese sentences of the page
 where the language is Chinese, and the cell's printed output. The PDF's Chinese must be set in the site's CJK
-font. Files of the whole course that `make pdf` / `make epub` left in _build/export are checked the same way.
+font; the EPUB's maths must be MathML, none of it left as TeX. Files of the whole course that `make pdf` /
+`make epub` left in _build/export are checked for every chapter and the same fonts and MathML.
 """
 
 from __future__ import annotations
@@ -130,7 +131,8 @@ BUILT = sorted((REPO_ROOT / "_build" / "export").glob("spinup-lite-*.*"))
 
 @pytest.mark.parametrize("path", BUILT, ids=lambda path: path.name)
 def test_the_whole_course_files_that_make_built(path):
-    """`make pdf` / `make epub` files: every chapter title of the language, maths, Chinese in the zh files."""
+    """`make pdf` / `make epub` files: every chapter title of the language, Chinese in the zh files, and in
+    the EPUBs all the maths as MathML."""
     language = path.stem.rsplit("-", 1)[-1]
     text = normal(pdf_text(path) if path.suffix == ".pdf" else epub_text(path))
     missing = [name for name in sorted(p.stem for p in (REPO_ROOT / "book" / language).glob("*.md"))
@@ -140,3 +142,7 @@ def test_the_whole_course_files_that_make_built(path):
         assert CJK.search(text)
         if path.suffix == ".pdf":
             assert CJK_FONT in path.read_bytes()
+    if path.suffix == ".epub":
+        with zipfile.ZipFile(path) as book:
+            markup = " ".join(book.read(name).decode("utf-8") for name in book.namelist() if name.endswith(".xhtml"))
+        assert markup.count("<math ") > 1000 and "math-tex-fallback" not in markup, "maths not all MathML"
