@@ -1,8 +1,8 @@
 """The offline PDF and EPUB files (scripts/book/export.py; `make pdf`, `make epub`).
 
 A small book of two chapters (notation: maths, no code; rl_intro2: a code cell with a printed table) is
-exported here: the Chinese PDF and both EPUBs (the English PDF goes through the same code with the other
-language's table of contents). Each file is opened (the PDF's text through pdftotext or tests/book/pdf_text.py,
+exported here as the Chinese PDF and EPUB; the English files go through the same code with the other
+language's configuration and table of contents, which are checked without a build. Each file is opened (the PDF's text through pdftotext or tests/book/pdf_text.py,
 the EPUB as the zip it is) and must hold a chapter title, an equation's text, Chinese sentences of the page
 where the language is Chinese, and the cell's printed output. The PDF's Chinese must be set in the site's CJK
 font; the EPUB's maths must be MathML, none of it left as TeX. Files of the whole course that `make pdf` /
@@ -20,6 +20,7 @@ import zipfile
 from pathlib import Path
 
 import pytest
+import yaml
 
 from myst_pages import CJK, REPO_ROOT, prose
 from pdf_text import pdf_text, squeeze
@@ -78,7 +79,9 @@ def epub_text(path: Path) -> str:
 
 
 def build_small_book(out):
-    for language, formats in (("zh", ["pdf", "epub"]), ("en", ["epub"])):
+    """The Chinese PDF and EPUB (one Sphinx environment read for both). The English files differ only by the
+    configuration, which test_each_language_gets_its_own_configuration checks without a build."""
+    for language, formats in (("zh", ["pdf", "epub"]),):
         result = subprocess.run([sys.executable, str(EXPORT), *formats, "--language", language,
                                  "--chapters", *CHAPTERS, "--out", str(out)],
                                 cwd=REPO_ROOT, capture_output=True, text=True, timeout=900)
@@ -116,8 +119,27 @@ def test_pdf_and_epubs_of_a_small_book(tmp_path):
     worker then built the same small book again (twice the cost of the slowest test of the suite)."""
     small_book = build_small_book(tmp_path)
     check_chinese_pdf(small_book)
-    check_epub(small_book, "en")
     check_epub(small_book, "zh")
+
+
+def test_each_language_gets_its_own_configuration(tmp_path):
+    """What the English book's build differs by: its title, Sphinx and EPUB language, and its chapters."""
+    sys.path.insert(0, str(EXPORT.parent))
+    import export
+
+    for language, epub_language in (("en", "en"), ("zh", "zh-CN")):
+        export.write_config(language, tmp_path / f"{language}.yml")
+        config = yaml.safe_load((tmp_path / f"{language}.yml").read_text(encoding="utf-8"))
+        sphinx = config["sphinx"]["config"]
+        assert config["title"] == export.TITLES[language] == sphinx["epub_title"]
+        assert sphinx["epub_language"] == epub_language and sphinx["language"] == export.BOOK_LANGUAGE[language]
+        assert sphinx["epub_math_renderer"] == "mathml" and sphinx["html_math_renderer"] == "mathjax"
+        export.write_toc(language, export.language_chapters(language), tmp_path / f"{language}-toc.yml")
+        toc = yaml.safe_load((tmp_path / f"{language}-toc.yml").read_text(encoding="utf-8"))
+        files = [toc["root"]] + [chapter["file"] for part in toc["parts"] for chapter in part["chapters"]]
+        assert files[0] == f"book/{language}/about" and files[-1] == "book/terminology"
+        chapters = len(list((REPO_ROOT / "book" / language).glob("*.md")))
+        assert len(files) == chapters + 1 and all(name.startswith(f"book/{language}/") for name in files[:-1])
 
 
 def test_an_unknown_chapter_is_refused_in_one_line():
