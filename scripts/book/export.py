@@ -32,6 +32,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import urllib.error
 from pathlib import Path
 
 import yaml
@@ -164,18 +165,27 @@ def print_pdf(page: Path, target: Path, timeout: float) -> None:
         browser_check.wait_for_http(f"{base}/{page.name}", 30, "the local web server")
         browser_check.wait_for_http(f"http://127.0.0.1:{driver_port}/status", 30, "chromedriver")
         driver.start(chromium, profile)
-        driver._session("POST", "/timeouts", {"script": timeout * 1000, "pageLoad": timeout * 1000})
-        driver.open(f"{base}/{page.name}")
+
+        def command(path: str, payload: dict):
+            """A WebDriver command that may take up to ``timeout``: loading and printing the whole book
+            outlast the client's default of 120 s on a busy machine (the load took longer on a fresh clone)."""
+            return driver._request("POST", f"/session/{driver.session_id}{path}", payload, timeout=timeout + 60)
+
+        command("/timeouts", {"script": timeout * 1000, "pageLoad": timeout * 1000})
+        command("/url", {"url": f"{base}/{page.name}"})
         state = driver.wait_for(PRINT_READY_SCRIPT, timeout, f"{page} to load and typeset its math")
         if state["errors"]:
             raise ExportError(f"MathJax reported {state['errors']} error(s) in {page}")
         # DevTools' own print command: WebDriver's /print gives up after 10 s on a long book with many equations.
-        pdf = driver._session("POST", "/goog/cdp/execute", {"cmd": "Page.printToPDF", "params": {
+        pdf = command("/goog/cdp/execute", {"cmd": "Page.printToPDF", "params": {
             "printBackground": True, "paperWidth": 8.27, "paperHeight": 11.69,  # A4, in inches
             "marginTop": 0.6, "marginBottom": 0.6, "marginLeft": 0.6, "marginRight": 0.6}})["data"]
         target.write_bytes(base64.b64decode(pdf))
     except browser_check.CheckFailed as failure:
         raise ExportError(f"printing {page} failed: {failure}") from None
+    except (TimeoutError, urllib.error.URLError) as failure:
+        raise ExportError(f"printing {page} failed: Chromium did not answer within {timeout:.0f} s ({failure}); "
+                          f"on a busy machine, try --timeout {2 * timeout:.0f}") from None
     finally:
         driver.quit()
         shutil.rmtree(profile, ignore_errors=True)
