@@ -6,7 +6,9 @@
 #      jupyter-cache (scripts/book/nbval_cache.py); in the same session, every exercise's reference solution
 #      graded at full marks and every template at zero (exercises/test_exercises.py)
 #   3. the book build, which reads the outputs from that cache and executes nothing (any warning fails)
-#   4. a headless-browser check of the built site
+#   4. the Chinese EPUB of the whole course from the same cache, then opened and checked (every chapter title,
+#      Chinese text, all maths as MathML); the PDFs and the English EPUB are covered by a small book in step 1
+#   5. a headless-browser check of the built site
 # At the end (or at the first failure) one line gives every phase's time, so a regression shows in each log.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -43,6 +45,10 @@ python scripts/book/execute.py --workers "$workers" notebooks exercises
 
 step build "book build"
 scripts/book/build.sh
+
+step export "the Chinese EPUB of the whole course, opened and checked (the other three files: a small book in pytest)"
+python scripts/book/export.py epub --language zh
+python -m pytest tests/book/test_exports.py -k whole_course -p no:cacheprovider -q
 
 step browser "browser check of the built site"
 python scripts/book/browser_check.py
