@@ -22,7 +22,7 @@ import torch
 from gymnasium import spaces
 
 from spinup_lite.debug import bugs
-from spinup_lite.utils import parallel
+from spinup_lite.utils import checks, parallel
 from spinup_lite.utils.errors import UserError
 
 
@@ -58,15 +58,23 @@ class GAEBuffer:
     and fills in advantages and rewards-to-go. At the end of the epoch, :meth:`get` hands everything to
     the update as torch tensors and empties the buffer.
 
+    With ``num_envs`` environments stepped side by side, each environment owns a contiguous block of
+    ``size // num_envs`` rows (environment ``i``: rows ``i * steps_per_env`` to ``(i + 1) * steps_per_env``),
+    so each one's trajectories lie in consecutive rows, and each is finished on its own, with its own
+    bootstrap value: GAE never runs across two environments. With one environment this is exactly the
+    single-stream buffer of Spinning Up.
+
     Args:
         obs_shape (tuple): shape of one observation, e.g. ``(obs_dim,)``.
         act_shape (tuple): shape of one action: ``(act_dim,)`` for Box, ``()`` for Discrete.
-        size (int): number of steps the buffer holds.
+        size (int): number of steps the buffer holds, summed over the environments.
         gamma (float): discount factor, in [0, 1].
         lam (float): GAE lambda, in [0, 1] (0: one-step TD advantage; 1: Monte-Carlo return minus V).
+        num_envs (int): environments stepped together; must divide ``size``.
     """
 
-    def __init__(self, obs_shape, act_shape, size, gamma=0.99, lam=0.95):
+    def __init__(self, obs_shape, act_shape, size, gamma=0.99, lam=0.95, num_envs=1):
+        assert size % num_envs == 0, "size must be a multiple of num_envs"
         self.obs_buf = np.zeros((size,) + tuple(obs_shape), dtype=np.float32)
         self.act_buf = np.zeros((size,) + tuple(act_shape), dtype=np.float32)
         self.rew_buf = np.zeros(size, dtype=np.float32)
@@ -75,40 +83,56 @@ class GAEBuffer:
         self.adv_buf = np.zeros(size, dtype=np.float32)   # GAE-lambda advantages
         self.ret_buf = np.zeros(size, dtype=np.float32)   # rewards-to-go, the targets for V
         self.gamma, self.lam = gamma, lam
-        self.ptr = 0              # where the next step goes
-        self.path_start_idx = 0   # where the current trajectory began
+        self.num_envs, self.steps_per_env = num_envs, size // num_envs
+        # Views [num_envs, steps_per_env, ...] of the same memory: row t of environment i is
+        # obs_buf[i * steps_per_env + t], so store() writes one step of every environment at once.
+        self._obs_by_env = self.obs_buf.reshape((num_envs, self.steps_per_env) + tuple(obs_shape))
+        self._act_by_env = self.act_buf.reshape((num_envs, self.steps_per_env) + tuple(act_shape))
+        self._rew_by_env = self.rew_buf.reshape(num_envs, self.steps_per_env)
+        self.ptr = 0                                              # the time step stored next (per environment)
+        self.path_start = np.zeros(num_envs, dtype=np.int64)      # where each environment's trajectory began
         self.max_size = size
 
     def store(self, obs, act, rew):
-        """Append one step: the observation, the action taken in it, and the reward received."""
-        assert self.ptr < self.max_size, "buffer full: call get() before storing more"
-        self.obs_buf[self.ptr] = obs
-        self.act_buf[self.ptr] = act
-        self.rew_buf[self.ptr] = rew
+        """Append one step of every environment: observations, actions taken in them, rewards received.
+
+        Shapes ``[num_envs, *obs_shape]``, ``[num_envs, *act_shape]`` and ``[num_envs]``; with one
+        environment, one step's ``[*obs_shape]``, ``[*act_shape]`` and a scalar do as well.
+        """
+        assert self.ptr < self.steps_per_env, "buffer full: call get() before storing more"
+        self._obs_by_env[:, self.ptr] = obs
+        self._act_by_env[:, self.ptr] = act
+        self._rew_by_env[:, self.ptr] = rew
         self.ptr += 1
 
-    def current_path(self):
-        """Observations ``[n, *obs_shape]`` and actions ``[n, *act_shape]`` of the open trajectory.
+    def _path(self, env):
+        """The rows of environment ``env``'s open trajectory (a slice of the flat buffers)."""
+        offset = env * self.steps_per_env
+        return slice(offset + int(self.path_start[env]), offset + self.ptr)
+
+    def current_path(self, env=0):
+        """Observations ``[n, *obs_shape]`` and actions ``[n, *act_shape]`` of environment ``env``'s open trajectory.
 
         They are tensors sharing memory with the buffer (no copy), for evaluating V and log pi on them.
         """
-        path = slice(self.path_start_idx, self.ptr)
+        path = self._path(env)
         return torch.from_numpy(self.obs_buf[path]), torch.from_numpy(self.act_buf[path])
 
-    def finish_path(self, vals, logps, last_val=0.0):
-        """Close the current trajectory of ``n`` steps: store its estimates, compute its targets.
+    def finish_path(self, vals, logps, last_val=0.0, env=0):
+        """Close the current trajectory of ``n`` steps of environment ``env``: store its estimates, compute its targets.
 
         Args:
             vals (array ``[n]``): V(s_t) for each step of the trajectory.
             logps (array ``[n]``): log pi(a_t|s_t) for each step, under the policy that acted.
             last_val (float): the value of the state *after* the last stored step: 0 if the episode
                 terminated, V(s_T) if it was truncated (time limit, ``max_ep_len``, end of the epoch).
+            env (int): which environment's trajectory (0 when there is only one).
 
         With rewards ``r_t``, values ``V_t`` and ``V_T = last_val``:
         ``delta_t = r_t + gamma * V_{t+1} - V_t``, advantage ``A_t = sum_k (gamma*lam)**k * delta_{t+k}``,
         reward-to-go ``R_t = sum_k gamma**k * r_{t+k} + gamma**(T-t) * last_val``.
         """
-        path = slice(self.path_start_idx, self.ptr)
+        path = self._path(env)
         self.val_buf[path] = vals
         self.logp_buf[path] = logps
         rews = np.append(self.rew_buf[path], last_val)
@@ -117,7 +141,7 @@ class GAEBuffer:
         self.adv_buf[path] = discount_cumsum(deltas, self.gamma * self.lam)
         # The bootstrap value sits after the last reward, so it enters every reward-to-go, discounted.
         self.ret_buf[path] = discount_cumsum(rews, self.gamma)[:-1]
-        self.path_start_idx = self.ptr
+        self.path_start[env] = self.ptr
 
     def get(self):
         """Return the epoch's data as float32 tensors and reset the buffer (it must be full).
@@ -129,9 +153,10 @@ class GAEBuffer:
             dict with ``obs`` ``[size, *obs_shape]``, ``act`` ``[size, *act_shape]``, ``ret`` ``[size]``,
             ``adv`` ``[size]``, ``logp`` ``[size]``.
         """
-        assert self.ptr == self.max_size, "the buffer must be full before get()"
-        assert self.path_start_idx == self.ptr, "call finish_path() before get()"
-        self.ptr, self.path_start_idx = 0, 0
+        assert self.ptr == self.steps_per_env, "the buffer must be full before get()"
+        assert np.all(self.path_start == self.ptr), "call finish_path() before get()"
+        self.ptr = 0
+        self.path_start[:] = 0
         adv_mean, adv_std = parallel.statistics_scalar(self.adv_buf)
         adv = (self.adv_buf - adv_mean) / (adv_std + 1e-8)
         adv = self.adv_buf if bugs.on("advantage_not_normalized") else adv   # debugging atlas: off by default
@@ -141,85 +166,116 @@ class GAEBuffer:
         return {k: torch.tensor(v, dtype=torch.float32) for k, v in data.items()}
 
 
-def local_steps_per_epoch(steps_per_epoch):
-    """This process's share of an epoch's steps (the epoch is split evenly over the processes)."""
-    local_steps = steps_per_epoch // parallel.num_procs()
-    if local_steps < 1:
-        raise UserError("steps_per_epoch=%d is smaller than the number of processes (%d); use more steps "
-                        "per epoch or fewer processes" % (steps_per_epoch, parallel.num_procs()))
-    return local_steps
+def local_steps_per_epoch(steps_per_epoch, num_envs=1):
+    """This process's share of an epoch's steps (the epoch is split evenly over the processes).
+
+    Raises:
+        UserError: fewer steps than processes, or a share that the ``num_envs`` environments of a process
+            cannot split evenly (the training functions check this first thing, in ``check_arguments``).
+    """
+    checks.check_epoch_split("on-policy training", steps_per_epoch, parallel.num_procs(), num_envs)
+    return steps_per_epoch // parallel.num_procs()
 
 
-def make_buffer(env, local_steps, gamma, lam):
-    """A :class:`GAEBuffer` shaped for ``env``'s spaces, holding ``local_steps`` steps."""
-    return GAEBuffer(env.observation_space.shape, env.action_space.shape, local_steps, gamma, lam)
+def make_envs(env_fn, num_envs):
+    """``num_envs`` environments from ``env_fn``, in a list (this process's; each process makes its own).
+
+    A plain list stepped one after the other, not Gymnasium's ``SyncVectorEnv``: that class runs the same
+    loop, plus stacking observations and merging the ``info`` dicts the rollout never reads (1.2 to 1.4
+    times the plain loop's CPU time on HalfCheetah-v5 with 8 environments, ``bench/bench_vector_env.py``),
+    and its default autoreset defers each reset to the next ``step`` call, a step that must not be stored.
+    The rollout resets an environment itself, in the step its episode ends.
+    """
+    return [env_fn() for _ in range(num_envs)]
 
 
-def collect_epoch(env, ac, buf, logger, max_ep_len):
-    """Run the policy in ``env`` until ``buf`` is full, closing each trajectory as it ends.
+def make_buffer(env, local_steps, gamma, lam, num_envs=1):
+    """A :class:`GAEBuffer` shaped for ``env``'s spaces, holding ``local_steps`` steps of ``num_envs`` environments."""
+    return GAEBuffer(env.observation_space.shape, env.action_space.shape, local_steps, gamma, lam, num_envs)
 
-    The epoch starts with a fresh ``env.reset()`` (so a resumed run picks up exactly where it stopped).
-    Logged into ``logger`` (an EpochLogger): ``VVals`` for every step, ``EpRet`` and ``EpLen`` for every
-    episode that ended within the epoch. An episode the epoch cuts short is bootstrapped but not logged,
-    because its partial return would drag the average down.
 
-    Each step only *samples* an action (``ac.act``). The value estimates and log-probabilities the update
-    needs are computed once per trajectory, as one batch, when it ends: the networks do not change during
-    the epoch, so the numbers are the same, and one batched pass costs far less than a thousand tiny ones.
+def collect_epoch(envs, ac, buf, logger, max_ep_len):
+    """Run the policy in the environments until ``buf`` is full, closing each trajectory as it ends.
+
+    The epoch starts with a fresh ``reset()`` of every environment (so a resumed run picks up exactly
+    where it stopped). Logged into ``logger`` (an EpochLogger): ``VVals`` for every step, ``EpRet`` and
+    ``EpLen`` for every episode that ended within the epoch. An episode the epoch cuts short is
+    bootstrapped but not logged, because its partial return would drag the average down.
+
+    Each step evaluates the policy once, on the observations of all environments together, and only
+    *samples* actions (``ac.act``). The value estimates and log-probabilities the update needs are
+    computed once per trajectory, as one batch, when it ends: the networks do not change during the epoch,
+    so the numbers are the same, and one batched pass costs far less than a thousand tiny ones.
+
+    An environment whose episode ends is reset at once, in the same step, after its trajectory has been
+    finished with its own bootstrap value; the other environments carry on.
 
     Args:
-        env (gymnasium.Env): the environment.
+        envs (gymnasium.Env or list of them): the environment(s), ``buf.num_envs`` of them.
         ac: an actor-critic with ``act(obs)``, ``pi(obs, act) -> (distribution, logp)`` and ``v(obs)``.
-        buf (GAEBuffer): an empty buffer; ``buf.max_size`` is the number of steps taken.
+        buf (GAEBuffer): an empty buffer; ``buf.max_size`` is the number of steps taken, over all
+            environments.
         logger (EpochLogger): where to store the per-step and per-episode diagnostics.
         max_ep_len (int): cut (and bootstrap) an episode after this many steps, whatever the env says.
     """
-    n_steps = buf.max_size
-    box_actions = isinstance(env.action_space, spaces.Box)
+    envs = list(envs) if isinstance(envs, (list, tuple)) else [envs]
+    n_envs = len(envs)
+    assert n_envs == buf.num_envs, "the buffer was made for %d environments" % buf.num_envs
+    action_space = envs[0].action_space
+    box_actions = isinstance(action_space, spaces.Box)
     if box_actions:
-        low, high = env.action_space.low, env.action_space.high
-    # One float32 tensor reused for every observation: filling it through a numpy view of the same memory
-    # converts the env's float64 observation without allocating a new tensor on each step.
-    obs_tensor = torch.zeros(env.observation_space.shape, dtype=torch.float32)
+        low, high = action_space.low, action_space.high
+    # One float32 tensor [n_envs, *obs_shape] reused for every step's observations: filling it through a
+    # numpy view of the same memory converts the envs' float64 observations without allocating on each step.
+    obs_tensor = torch.zeros((n_envs,) + envs[0].observation_space.shape, dtype=torch.float32)
     obs_tensor = obs_tensor.double() if bugs.on("observations_float64") else obs_tensor   # debugging atlas
     obs_array = obs_tensor.numpy()
+    # One environment: the policy gets a single observation, [obs_dim], whose one-sample kernel is the
+    # cheapest (and gives the numbers of the one-environment loop of Spinning Up, to the last bit).
+    policy_input = obs_tensor[0] if n_envs == 1 else obs_tensor
+    action_shape = (n_envs,) + action_space.shape
     vvals = []
 
-    obs, _ = env.reset()
-    ep_ret, ep_len = 0.0, 0
-    for t in range(n_steps):
-        obs_array[...] = obs
-        a = ac.act(obs_tensor)
+    def end_trajectory(i, terminated, episode_over):
+        """Finish environment ``i``'s trajectory; ``obs_array[i]`` holds the state after its last step."""
+        path_obs, path_act = buf.current_path(i)
+        with torch.no_grad():
+            _, logps = ac.pi(path_obs, path_act)
+            vals = ac.v(path_obs)
+            # After a terminal state nothing follows; after a truncation, V(s_T) stands in for the
+            # rewards we did not get to see.
+            terminal = terminated
+            terminal = episode_over if bugs.on("truncation_as_terminal") else terminal   # debugging atlas
+            terminal = False if bugs.on("done_ignored") else terminal                     # debugging atlas
+            last_val = 0.0 if terminal else float(ac.v(obs_tensor[i]))
+        buf.finish_path(vals.numpy(), logps.numpy(), last_val, env=i)
+        vvals.append(vals.numpy())
+
+    for i, env in enumerate(envs):
+        obs_array[i] = env.reset()[0]
+    ep_ret, ep_len = [0.0] * n_envs, [0] * n_envs
+    for t in range(buf.steps_per_env):
+        actions = ac.act(policy_input).reshape(action_shape)   # one forward pass for all environments
         # The policy's Gaussian is unbounded: the buffer keeps the raw action (its log-probability is what
         # the update needs); only the environment sees it clipped to the action bounds.
         # (ndarray.clip rather than np.clip: the same result, with a third of np.clip's call overhead.)
-        next_obs, rew, terminated, truncated, _ = env.step(a.clip(low, high) if box_actions else a)
-        buf.store(obs_array, a, rew)
-        ep_ret += rew
-        ep_len += 1
-        obs = next_obs
+        sent = actions.clip(low, high) if box_actions else actions
+        results = [env.step(a) for env, a in zip(envs, sent)]   # (next_obs, rew, terminated, truncated, info)
+        buf.store(obs_array, actions, [result[1] for result in results])
 
-        episode_over = terminated or truncated or ep_len == max_ep_len
-        epoch_ended = t == n_steps - 1
-        if episode_over or epoch_ended:
-            path_obs, path_act = buf.current_path()
-            obs_array[...] = obs
-            with torch.no_grad():
-                _, logps = ac.pi(path_obs, path_act)
-                vals = ac.v(path_obs)
-                # After a terminal state nothing follows; after a truncation, V(s_T) stands in for the
-                # rewards we did not get to see.
-                terminal = terminated
-                terminal = episode_over if bugs.on("truncation_as_terminal") else terminal   # debugging atlas
-                terminal = False if bugs.on("done_ignored") else terminal                     # debugging atlas
-                last_val = 0.0 if terminal else float(ac.v(obs_tensor))
-            buf.finish_path(vals.numpy(), logps.numpy(), last_val)
-            vvals.append(vals.numpy())
-            if episode_over:
-                logger.store(EpRet=ep_ret, EpLen=ep_len)
-                if not epoch_ended:
-                    obs, _ = env.reset()
-                    ep_ret, ep_len = 0.0, 0
+        epoch_ended = t == buf.steps_per_env - 1
+        for i, (next_obs, rew, terminated, truncated, _) in enumerate(results):
+            obs_array[i] = next_obs
+            ep_ret[i] += rew
+            ep_len[i] += 1
+            episode_over = terminated or truncated or ep_len[i] == max_ep_len
+            if episode_over or epoch_ended:
+                end_trajectory(i, terminated, episode_over)
+                if episode_over:
+                    logger.store(EpRet=ep_ret[i], EpLen=ep_len[i])
+                    if not epoch_ended:
+                        obs_array[i] = envs[i].reset()[0]
+                        ep_ret[i], ep_len[i] = 0.0, 0
     logger.store(VVals=np.concatenate(vvals))
 
 
@@ -228,19 +284,48 @@ def value_loss(ac, data):
     return ((ac.v(data["obs"]) - data["ret"]) ** 2).mean()
 
 
-def fit_value_function(ac, vf_optimizer, data, train_v_iters):
+def gradient_batches(data, minibatch_size, update_epochs, full_batch_steps):
+    """The batches of an update's gradient steps, one per step, made as they are asked for.
+
+    Args:
+        data (dict of tensors): the epoch's data, every tensor with the same first axis ``n``.
+        minibatch_size (int or None): None: every step sees the whole batch (Spinning Up's update).
+            Otherwise each pass over the data takes a fresh random order of its ``n`` samples and cuts it
+            into minibatches of this size (the last one shorter when the size does not divide ``n``).
+        update_epochs (int or None): passes over the data in minibatch mode (ignored without minibatches).
+        full_batch_steps (int): number of whole-batch steps without minibatches (``train_pi_iters``,
+            ``train_v_iters``).
+
+    Yields:
+        dict of tensors: ``data`` itself, or its rows for one minibatch.
+    """
+    if minibatch_size is None:
+        for _ in range(full_batch_steps):
+            yield data
+        return
+    n = len(data["obs"])
+    for _ in range(update_epochs):
+        order = torch.randperm(n)
+        for start in range(0, n, minibatch_size):
+            rows = order[start:start + minibatch_size]
+            yield {key: value[rows] for key, value in data.items()}
+
+
+def fit_value_function(ac, vf_optimizer, data, train_v_iters, minibatch_size=None, update_epochs=None):
     """Regress V on the rewards-to-go: ``train_v_iters`` full-batch steps of ``vf_optimizer``.
 
+    With ``minibatch_size`` (PPO's minibatch option), instead one step per minibatch, over
+    ``update_epochs`` passes through the data (see :func:`gradient_batches`).
     Gradients are averaged over processes before each step, so all copies of the critic stay identical.
 
     Returns:
-        (float, float): the value loss before and after the steps (this process's batch).
+        (float, float): the value loss before and after the steps (this process's whole batch).
     """
     with torch.no_grad():
         loss_before = value_loss(ac, data).item()
-    for _ in range(train_v_iters):
+    for batch in gradient_batches(data, minibatch_size, update_epochs, train_v_iters):
         vf_optimizer.zero_grad()
-        loss = value_loss(ac, data)
+        loss = value_loss(ac, batch)
         loss.backward()
         parallel.avg_grads(ac.v)
         vf_optimizer.step()
@@ -290,7 +375,12 @@ def log_epoch(logger, epoch, total_env_interacts, elapsed_time, extra_keys=()):
 
 
 def seed_everything(seed, env):
-    """Seed torch, numpy, the environment and its action space; each process gets its own seed.
+    """Seed torch, numpy, the environment(s) and their action spaces; each process gets its own seed.
+
+    Args:
+        seed (int): the run's seed.
+        env (gymnasium.Env or list of them): with a list, environment ``i`` gets ``seed + i`` (the first
+            one the process's seed itself, as with a single environment).
 
     Returns:
         int: the seed actually used by this process, ``seed + 10000 * proc_id()``.
@@ -298,8 +388,9 @@ def seed_everything(seed, env):
     seed = seed + 10000 * parallel.proc_id()
     torch.manual_seed(seed)
     np.random.seed(seed)
-    env.reset(seed=seed)
-    env.action_space.seed(seed)
+    for i, one_env in enumerate(env if isinstance(env, (list, tuple)) else [env]):
+        one_env.reset(seed=seed + i)
+        one_env.action_space.seed(seed + i)
     return seed
 
 

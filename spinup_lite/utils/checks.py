@@ -21,6 +21,7 @@ from spinup_lite.utils.space_checks import check_spaces
 COUNTS = dict(
     epochs=1, steps_per_epoch=1, max_ep_len=1, save_freq=1,
     train_pi_iters=0, train_v_iters=0,        # 0 is allowed: an exercise trains PPO without a value function
+    num_envs=1, minibatch_size=1, update_epochs=1,
     cg_iters=1, backtrack_iters=1, policy_delay=1,
     replay_size=1, batch_size=1, update_every=1, start_steps=0, update_after=0, num_test_episodes=0,
     learning_starts=0, train_every=1, gradient_steps=1, target_update_every=1, eps_decay_steps=0, n_step=1,
@@ -88,6 +89,25 @@ def check_value(name, value, allow_none=False):
         raise UserError("%s must be %s, got %r" % (name, choices, value))
 
 
+def check_epoch_split(name, steps_per_epoch, num_procs, num_envs=1):
+    """Raise UserError unless an on-policy epoch splits into whole shares: per process, then per environment.
+
+    Args:
+        name (str): the training function's name, which starts the message.
+        steps_per_epoch (int): the epoch's total number of steps.
+        num_procs (int): processes that share the epoch.
+        num_envs (int): environments each process steps side by side.
+    """
+    local_steps = steps_per_epoch // num_procs
+    if local_steps < 1:
+        raise UserError("%s: steps_per_epoch=%d is smaller than the number of processes (%d); use more steps "
+                        "per epoch or fewer processes" % (name, steps_per_epoch, num_procs))
+    if local_steps % num_envs:
+        raise UserError("%s: steps_per_epoch=%d gives each of the %d process(es) %d steps, which num_envs=%d "
+                        "environments cannot split evenly; use a steps_per_epoch divisible by %d"
+                        % (name, steps_per_epoch, num_procs, local_steps, num_envs, num_procs * num_envs))
+
+
 def check_arguments(fn, arguments):
     """Check the arguments of a call of the training function ``fn`` against the tables above.
 
@@ -116,6 +136,19 @@ def check_arguments(fn, arguments):
             check_value(name, value, allow_none=parameters[name].default is None or name in NONE_ALLOWED)
         except UserError as err:
             raise UserError("%s: %s" % (fn.__name__, err))
+    if "num_envs" in parameters and "steps_per_epoch" in parameters:
+        from spinup_lite.utils import parallel
+
+        def value(name):
+            return arguments.get(name, parameters[name].default)
+
+        check_epoch_split(fn.__name__, value("steps_per_epoch"), parallel.num_procs(), value("num_envs"))
+    if "minibatch_size" in parameters and "update_epochs" in parameters:
+        given = [arguments.get(name, parameters[name].default) is not None
+                 for name in ("minibatch_size", "update_epochs")]
+        if given[0] != given[1]:
+            raise UserError("%s: minibatch_size and update_epochs go together: give both (e.g. minibatch_size=64, "
+                            "update_epochs=10) or neither (full-batch steps)" % fn.__name__)
 
 
 _spaces_of_env = {}
@@ -161,10 +194,10 @@ def check_training_call(fn, kwargs, num_cpu=1):
     if name in OFF_POLICY and num_cpu > 1:
         raise UserError("%s runs in one process, so it cannot use %d; only %s can use several"
                         % (name, num_cpu, ", ".join(ON_POLICY)))
-    steps = kwargs.get("steps_per_epoch", inspect.signature(fn).parameters["steps_per_epoch"].default)
-    if name in ON_POLICY and steps // num_cpu < 1:
-        raise UserError("%s: steps_per_epoch=%d is smaller than the number of processes (%d); use more steps "
-                        "per epoch or fewer processes" % (name, steps, num_cpu))
+    parameters = inspect.signature(fn).parameters
+    if name in ON_POLICY:
+        check_epoch_split(name, kwargs.get("steps_per_epoch", parameters["steps_per_epoch"].default), num_cpu,
+                          kwargs.get("num_envs", parameters["num_envs"].default))
     env_name = kwargs.get("env_name")
     if isinstance(env_name, str):
         observation_space, action_space = env_spaces(env_name)

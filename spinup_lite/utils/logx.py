@@ -215,16 +215,31 @@ def _write_lines(path, lines):
 # RNG state: saved in checkpoints so that a resumed run continues the same random streams.
 # ----------------------------------------------------------------------------------------------------------
 
+def _env_list(env):
+    """``env`` as a list: None gives ``[]``, a list or tuple of environments stays as it is."""
+    if env is None:
+        return []
+    return list(env) if isinstance(env, (list, tuple)) else [env]
+
+
 def _rng_state(env=None):
-    """Python, numpy and torch RNG states (and the env's, if given), in a form torch.save can load safely."""
+    """Python, numpy and torch RNG states (and the env's, if given), in a form torch.save can load safely.
+
+    ``env`` may be a list of environments (a vectorised rollout): the first one's states are saved under
+    the keys a single environment uses, the others' under ``more_envs``.
+    """
     version, mt_state, gauss = random.getstate()
     name, keys, pos, has_gauss, cached = np.random.get_state()
     state = dict(python=(version, list(mt_state), gauss),
                  numpy=(name, torch.as_tensor(keys.astype(np.int64)), pos, has_gauss, cached),
                  torch=torch.get_rng_state())
-    if env is not None:
-        state["env"] = env.unwrapped.np_random.bit_generator.state
-        state["action_space"] = env.action_space.np_random.bit_generator.state
+    envs = _env_list(env)
+    if envs:
+        state["env"] = envs[0].unwrapped.np_random.bit_generator.state
+        state["action_space"] = envs[0].action_space.np_random.bit_generator.state
+    if len(envs) > 1:
+        state["more_envs"] = [dict(env=e.unwrapped.np_random.bit_generator.state,
+                                   action_space=e.action_space.np_random.bit_generator.state) for e in envs[1:]]
     return state
 
 
@@ -234,9 +249,12 @@ def _set_rng_state(state, env=None):
     name, keys, pos, has_gauss, cached = state["numpy"]
     np.random.set_state((name, keys.numpy().astype(np.uint32), pos, has_gauss, cached))
     torch.set_rng_state(state["torch"])
-    if env is not None and "env" in state:
-        env.unwrapped.np_random.bit_generator.state = state["env"]
-        env.action_space.np_random.bit_generator.state = state["action_space"]
+    envs = _env_list(env)
+    if envs and "env" in state:
+        saved = [dict(env=state["env"], action_space=state["action_space"])] + list(state.get("more_envs", []))
+        for one_env, one_state in zip(envs, saved):   # environments beyond the saved ones keep their seeds
+            one_env.unwrapped.np_random.bit_generator.state = one_state["env"]
+            one_env.action_space.np_random.bit_generator.state = one_state["action_space"]
 
 
 def _to_torch(obj):
@@ -478,7 +496,8 @@ class Logger:
             state (dict): ``epoch`` (int, the epoch just finished) plus whatever the algorithm needs to
                 continue: state_dicts of networks and optimizers, buffers (numpy arrays are stored as
                 tensors and come back as tensors).
-            env: if given, its RNG states (``env.unwrapped.np_random`` and ``env.action_space``) are saved.
+            env: if given, its RNG states (``env.unwrapped.np_random`` and ``env.action_space``) are saved;
+                a list of environments saves each one's.
                 Python, numpy and torch RNG states of every process are always saved.
         """
         rng = _rng_state(env)

@@ -16,7 +16,8 @@ from spinup_lite.utils.logx import EpochLogger
 
 def ppo(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, steps_per_epoch=4000,
         epochs=50, gamma=0.99, clip_ratio=0.2, pi_lr=3e-4, vf_lr=1e-3, train_pi_iters=80, train_v_iters=80,
-        lam=0.97, max_ep_len=1000, target_kl=0.01, logger_kwargs=dict(), save_freq=10):
+        lam=0.97, max_ep_len=1000, target_kl=0.01, logger_kwargs=dict(), save_freq=10, num_envs=1,
+        minibatch_size=None, update_epochs=None):
     """Proximal Policy Optimization (by clipping), with early stopping based on approximate KL.
 
     Args:
@@ -50,6 +51,17 @@ def ppo(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, step
             (``output_dir``, ``exp_name``, ``resume``).
         save_freq (int): save the model every ``save_freq`` epochs (and after the last one). A resume
             checkpoint is written after every epoch regardless.
+        num_envs (int): environments each process steps side by side, the policy evaluated once per step
+            for all of them; ``steps_per_epoch`` stays the epoch's total (each process's share must be
+            divisible by ``num_envs``). Each environment's trajectories get their own advantages and
+            bootstrap values. 1 (the default) is Spinning Up's single stream.
+        minibatch_size (int or None): None (the default, as Spinning Up): every gradient step uses the
+            whole batch. A number: each gradient step, of the policy and of the value function, uses a
+            random minibatch of this many samples (of this process's batch), ``update_epochs`` passes
+            through the batch per epoch; ``train_pi_iters`` and ``train_v_iters`` are then not used.
+            Early stopping still applies, tested before every step on that step's minibatch.
+        update_epochs (int or None): passes through the batch per epoch with ``minibatch_size``; give both
+            or neither.
 
     Returns:
         The trained actor-critic (``nn.Module``).
@@ -65,8 +77,9 @@ def ppo(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, step
     logger = EpochLogger(**logger_kwargs)
     logger.save_config(locals())
 
-    env = env_fn()
-    seed = on_policy.seed_everything(seed, env)
+    envs = on_policy.make_envs(env_fn, num_envs)
+    env = envs[0]  # all alike: the first stands for them wherever spaces or a description are needed
+    seed = on_policy.seed_everything(seed, envs)
 
     # Build the actor-critic and give every process rank 0's initial weights.
     ac = actor_critic(env.observation_space, env.action_space, **ac_kwargs)
@@ -74,8 +87,8 @@ def ppo(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, step
     n_params = [sum(p.numel() for p in module.parameters()) for module in (ac.pi, ac.v)]
     logger.log("Number of parameters: pi: %d, v: %d" % tuple(n_params))
 
-    local_steps = on_policy.local_steps_per_epoch(steps_per_epoch)
-    buf = on_policy.make_buffer(env, local_steps, gamma, lam)
+    local_steps = on_policy.local_steps_per_epoch(steps_per_epoch, num_envs)
+    buf = on_policy.make_buffer(env, local_steps, gamma, lam, num_envs)
 
     def compute_loss_pi(data):
         """Minus the clipped surrogate objective, and diagnostics."""
@@ -103,11 +116,13 @@ def ppo(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, step
         with torch.no_grad():
             loss_pi_old, pi_info_old = compute_loss_pi(data)
 
-        # Several gradient steps on the clipped objective, until the policy has moved far enough.
+        # Several gradient steps on the clipped objective, until the policy has moved far enough. Each step
+        # sees the whole batch (train_pi_iters steps), or one minibatch (update_epochs passes of them); the
+        # KL test comes before every step either way, on the data that step would use.
         steps_taken = 0
-        for _ in range(train_pi_iters):
+        for batch in on_policy.gradient_batches(data, minibatch_size, update_epochs, train_pi_iters):
             pi_optimizer.zero_grad()
-            loss_pi, pi_info = compute_loss_pi(data)
+            loss_pi, pi_info = compute_loss_pi(batch)
             # Every process must take the same decision, so the KL is averaged over processes first.
             if parallel.avg(pi_info["kl"]) > 1.5 * target_kl:
                 logger.log("Early stopping after %d policy steps: the mean KL reached its limit."
@@ -118,7 +133,8 @@ def ppo(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, step
             pi_optimizer.step()
             steps_taken += 1
 
-        loss_v_old, loss_v_new = on_policy.fit_value_function(ac, vf_optimizer, data, train_v_iters)
+        loss_v_old, loss_v_new = on_policy.fit_value_function(ac, vf_optimizer, data, train_v_iters,
+                                                                    minibatch_size, update_epochs)
 
         with torch.no_grad():
             loss_pi_new, pi_info_new = compute_loss_pi(data)
@@ -128,12 +144,12 @@ def ppo(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, step
 
     # Resume, if asked to: this comes after everything that draws random numbers, because the checkpoint
     # restores the random streams as they were at the end of the saved epoch.
-    ckpt = logger.load_checkpoint(env=env)
+    ckpt = logger.load_checkpoint(env=envs)
     start_epoch, clock = on_policy.restore_checkpoint(ckpt, ac=ac, pi_optimizer=pi_optimizer,
                                                       vf_optimizer=vf_optimizer)
 
     for epoch in range(start_epoch, epochs):
-        on_policy.collect_epoch(env, ac, buf, logger, max_ep_len)
+        on_policy.collect_epoch(envs, ac, buf, logger, max_ep_len)
         update()
 
         if epoch % save_freq == 0 or epoch == epochs - 1:
@@ -142,6 +158,6 @@ def ppo(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, step
                             extra_keys=("ClipFrac", "StopIter"))
         logger.save_checkpoint(dict(epoch=epoch, elapsed_time=clock.elapsed(), ac=ac.state_dict(),
                                     pi_optimizer=pi_optimizer.state_dict(),
-                                    vf_optimizer=vf_optimizer.state_dict()), env=env)
+                                    vf_optimizer=vf_optimizer.state_dict()), env=envs)
     parallel.leave_group()
     return ac

@@ -15,7 +15,7 @@ from spinup_lite.utils.logx import EpochLogger
 
 def vpg(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, steps_per_epoch=4000,
         epochs=50, gamma=0.99, pi_lr=3e-4, vf_lr=1e-3, train_v_iters=80, lam=0.97, max_ep_len=1000,
-        logger_kwargs=dict(), save_freq=10):
+        logger_kwargs=dict(), save_freq=10, num_envs=1):
     """Vanilla Policy Gradient (with GAE-lambda for advantage estimation).
 
     Args:
@@ -42,6 +42,10 @@ def vpg(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, step
             (``output_dir``, ``exp_name``, ``resume``).
         save_freq (int): save the model every ``save_freq`` epochs (and after the last one). A resume
             checkpoint is written after every epoch regardless.
+        num_envs (int): environments each process steps side by side, the policy evaluated once per step
+            for all of them; ``steps_per_epoch`` stays the epoch's total (each process's share must be
+            divisible by ``num_envs``). Each environment's trajectories get their own advantages and
+            bootstrap values. 1 (the default) is Spinning Up's single stream.
 
     Returns:
         The trained actor-critic (``nn.Module``).
@@ -56,8 +60,9 @@ def vpg(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, step
     logger = EpochLogger(**logger_kwargs)
     logger.save_config(locals())
 
-    env = env_fn()
-    seed = on_policy.seed_everything(seed, env)
+    envs = on_policy.make_envs(env_fn, num_envs)
+    env = envs[0]  # all alike: the first stands for them wherever spaces or a description are needed
+    seed = on_policy.seed_everything(seed, envs)
 
     # Build the actor-critic and give every process rank 0's initial weights.
     ac = actor_critic(env.observation_space, env.action_space, **ac_kwargs)
@@ -65,8 +70,8 @@ def vpg(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, step
     n_params = [sum(p.numel() for p in module.parameters()) for module in (ac.pi, ac.v)]
     logger.log("Number of parameters: pi: %d, v: %d" % tuple(n_params))
 
-    local_steps = on_policy.local_steps_per_epoch(steps_per_epoch)
-    buf = on_policy.make_buffer(env, local_steps, gamma, lam)
+    local_steps = on_policy.local_steps_per_epoch(steps_per_epoch, num_envs)
+    buf = on_policy.make_buffer(env, local_steps, gamma, lam, num_envs)
 
     def compute_loss_pi(data):
         """Policy-gradient loss (minus the objective whose gradient is g) and diagnostics."""
@@ -102,12 +107,12 @@ def vpg(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, step
 
     # Resume, if asked to: this comes after everything that draws random numbers, because the checkpoint
     # restores the random streams as they were at the end of the saved epoch.
-    ckpt = logger.load_checkpoint(env=env)
+    ckpt = logger.load_checkpoint(env=envs)
     start_epoch, clock = on_policy.restore_checkpoint(ckpt, ac=ac, pi_optimizer=pi_optimizer,
                                                       vf_optimizer=vf_optimizer)
 
     for epoch in range(start_epoch, epochs):
-        on_policy.collect_epoch(env, ac, buf, logger, max_ep_len)
+        on_policy.collect_epoch(envs, ac, buf, logger, max_ep_len)
         update()
 
         if epoch % save_freq == 0 or epoch == epochs - 1:
@@ -115,6 +120,6 @@ def vpg(env_fn, actor_critic=core.MLPActorCritic, ac_kwargs=dict(), seed=0, step
         on_policy.log_epoch(logger, epoch, (epoch + 1) * local_steps * parallel.num_procs(), clock.elapsed())
         logger.save_checkpoint(dict(epoch=epoch, elapsed_time=clock.elapsed(), ac=ac.state_dict(),
                                     pi_optimizer=pi_optimizer.state_dict(),
-                                    vf_optimizer=vf_optimizer.state_dict()), env=env)
+                                    vf_optimizer=vf_optimizer.state_dict()), env=envs)
     parallel.leave_group()
     return ac
