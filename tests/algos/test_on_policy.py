@@ -319,6 +319,113 @@ def test_rollout_clips_only_what_the_env_sees():
     np.testing.assert_allclose(np.clip(buf.act_buf, -2, 2), seen, rtol=1e-6)
 
 
+def _collect_envs(envs, steps, max_ep_len, gamma=0.5, lam=1.0):
+    """collect_epoch over several environments, with V = 5 everywhere; returns the buffer and the logger's dict."""
+    for i, env in enumerate(envs):
+        env.reset(seed=i)
+    ac = _ConstantValue(envs[0].observation_space, envs[0].action_space)
+    buf = on_policy.GAEBuffer(envs[0].observation_space.shape, envs[0].action_space.shape, steps, gamma, lam,
+                              num_envs=len(envs))
+    logger = EpochLogger.__new__(EpochLogger)
+    logger.epoch_dict = {}
+    on_policy.collect_epoch(envs, ac, buf, logger, max_ep_len)
+    return buf, logger.epoch_dict
+
+
+def test_two_env_rollout_gae_per_environment_by_hand():
+    # Environment 0 terminates after 3 steps, then starts again and is cut by the epoch end after 1 step;
+    # environment 1 is truncated by a time limit every 2 steps. 4 steps each, gamma = lam = 0.5, V = 5.
+    gamma, lam = 0.5, 0.5
+    envs = [_CountingEnv(term_at=3), gym.wrappers.TimeLimit(_CountingEnv(term_at=100), max_episode_steps=2)]
+    buf, stored = _collect_envs(envs, steps=8, max_ep_len=100, gamma=gamma, lam=lam)
+    # Rows 0-3 are environment 0's steps, rows 4-7 environment 1's; each starts from a reset state (0) and
+    # no reset step is stored: a reset observation is the first of the next trajectory.
+    np.testing.assert_allclose(buf.obs_buf[:, 0], [0, 1, 2, 0, 0, 1, 0, 1])
+    # Rewards-to-go. Env 0: terminated (no bootstrap), then 1 + gamma * V. Env 1: bootstrapped with V = 5
+    # at each time limit, never with the other environment's values.
+    np.testing.assert_allclose(buf.ret_buf, [1 + gamma + gamma ** 2, 1 + gamma, 1.0, 1 + gamma * 5,
+                                             1 + gamma + gamma ** 2 * 5, 1 + gamma * 5,
+                                             1 + gamma + gamma ** 2 * 5, 1 + gamma * 5])
+    # GAE: delta = r + gamma * V' - V is 1 + 2.5 - 5 = -1.5 with a bootstrap or a next state, 1 - 5 = -4 at
+    # the terminal step; A_t = delta_t + gamma * lam * A_{t+1} within each trajectory only.
+    np.testing.assert_allclose(buf.adv_buf, [-1.5 + 0.25 * (-1.5 + 0.25 * -4), -1.5 + 0.25 * -4, -4, -1.5,
+                                             -1.5 + 0.25 * -1.5, -1.5, -1.5 + 0.25 * -1.5, -1.5])
+    # Finished episodes in the order they ended (env 1 at step 2, env 0 at step 3, env 1 at step 4);
+    # env 0's last, cut one is not logged.
+    assert stored["EpRet"] == [2.0, 3.0, 2.0] and stored["EpLen"] == [2, 3, 2]
+    assert np.concatenate(stored["VVals"]).shape == (8,)
+
+
+def test_rollout_evaluates_the_policy_once_per_step_for_all_environments():
+    calls = []
+
+    class Counting(core.MLPActorCritic):
+        def act(self, obs, deterministic=False):
+            calls.append(tuple(obs.shape))
+            return super().act(obs, deterministic)
+
+    envs = [gym.make("CartPole-v1") for _ in range(4)]
+    for i, env in enumerate(envs):
+        env.reset(seed=i)
+    ac = Counting(envs[0].observation_space, envs[0].action_space, hidden_sizes=(8,))
+    buf = on_policy.make_buffer(envs[0], 40, 0.99, 0.97, num_envs=4)
+    logger = EpochLogger.__new__(EpochLogger)
+    logger.epoch_dict = {}
+    on_policy.collect_epoch(envs, ac, buf, logger, max_ep_len=1000)
+    assert calls == [(4, 4)] * 10  # 40 steps = 10 batched calls on [num_envs, obs_dim]
+    buf.get()  # filled exactly
+
+
+def test_num_envs_must_divide_the_epoch(tmp_path):
+    from spinup_lite.utils import checks
+
+    out = tmp_path / "run"
+    with pytest.raises(UserError, match="ppo: steps_per_epoch=301 gives each of the 1 process.*num_envs=2"):
+        spinup_lite.ppo(cartpole, steps_per_epoch=301, num_envs=2, logger_kwargs=dict(output_dir=str(out)))
+    assert not out.exists()  # refused before the run folder was made
+    # The launcher says the same before it starts 2 processes: 600 / 2 = 300 steps each, not a multiple of 8.
+    with pytest.raises(UserError, match="gives each of the 2 process\\(es\\) 300 steps.*divisible by 16"):
+        checks.check_training_call(spinup_lite.vpg, dict(steps_per_epoch=600, num_envs=8), num_cpu=2)
+
+
+@pytest.mark.parametrize("name", ["cartpole", "pendulum"])
+def test_default_rows_equal_the_code_before_num_envs(name, tmp_path):
+    """One environment and full batches give the rows of the code before num_envs, to the last digit."""
+    sys.path.insert(0, os.path.join(REPO_ROOT, "scripts"))
+    try:
+        import on_policy_reference_rows as reference
+    finally:
+        sys.path.pop(0)
+    rows = reference.ppo_run(reference.RUNS[name], str(tmp_path))
+    with open(os.path.join(REPO_ROOT, "tests", "algos", "reference_rows", "ppo_%s.tsv" % name)) as f:
+        expected = list(csv.reader(f, delimiter="\t"))
+    assert rows == expected
+
+
+def test_resume_with_two_envs_gives_the_same_run(tmp_path):
+    kwargs = dict(tiny_kwargs("ppo"), num_envs=2)
+    straight, split = str(tmp_path / "straight"), str(tmp_path / "split")
+    spinup_lite.ppo(cartpole, epochs=3, logger_kwargs=dict(output_dir=straight), **kwargs)
+    spinup_lite.ppo(cartpole, epochs=1, logger_kwargs=dict(output_dir=split), **kwargs)
+    spinup_lite.ppo(cartpole, epochs=3, logger_kwargs=dict(output_dir=split, resume=True), **kwargs)
+    expected = _rows_without_time(straight)
+    assert len(expected) == 3
+    assert _rows_without_time(split) == expected
+
+
+def test_gradient_batches_full_batch_and_minibatches():
+    data = dict(obs=torch.arange(10.0).reshape(10, 1), adv=torch.arange(10.0))
+    full = list(on_policy.gradient_batches(data, None, None, 3))
+    assert len(full) == 3 and all(batch is data for batch in full)
+    torch.manual_seed(0)
+    mini = list(on_policy.gradient_batches(data, 4, 2, full_batch_steps=99))
+    assert [len(batch["adv"]) for batch in mini] == [4, 4, 2, 4, 4, 2]  # 2 passes of 10 samples
+    for one_pass in (mini[:3], mini[3:]):  # each pass sees every sample once, rows kept together
+        assert sorted(torch.cat([b["adv"] for b in one_pass]).tolist()) == list(range(10))
+        for batch in one_pass:
+            assert torch.equal(batch["obs"][:, 0], batch["adv"])
+
+
 # --------------------------------------------------------------------------------------------------------
 # Whole (tiny) runs: logged columns, saving, resume, crash, two processes
 # --------------------------------------------------------------------------------------------------------
