@@ -35,7 +35,7 @@ import gymnasium as gym
 SOLVED = 475.0
 WINDOW = 20
 # What book/en/ppo.md recommends for CartPole-v1 (the page runs these settings and shows their curve).
-RECOMMENDED = dict(num_envs=8, steps_per_epoch=2048, minibatch_size=256, update_epochs=10, target_kl=0.03)
+RECOMMENDED = dict(num_envs=4, steps_per_epoch=2000, minibatch_size=128, update_epochs=10, target_kl=0.03)
 REPO_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
@@ -74,7 +74,10 @@ class EpisodeClock(gym.Wrapper):
 
 
 def train(config, seed, max_steps):
-    """One run in this process; returns its record (``solved`` is the episode tuple that solved it, or None)."""
+    """One run in this process; returns its record (``solved`` is the episode tuple that solved it, or None).
+
+    ``config``: ``'sb3'``, ``'defaults'``, ``'recommended'`` or a dict of ``spinup_lite.ppo`` arguments.
+    """
     import torch
 
     torch.set_num_threads(1)
@@ -95,7 +98,10 @@ def train(config, seed, max_steps):
 
             from spinup_lite import ppo
 
-            kwargs = dict(RECOMMENDED) if config == "recommended" else dict(steps_per_epoch=4000)
+            if isinstance(config, dict):  # a dict of ppo's arguments stands for itself (for trying settings)
+                kwargs = dict(config)
+            else:
+                kwargs = dict(RECOMMENDED) if config == "recommended" else dict(steps_per_epoch=4000)
             kwargs["epochs"] = max_steps // kwargs["steps_per_epoch"]
             with contextlib.redirect_stdout(io.StringIO()), tempfile.TemporaryDirectory() as out:
                 ppo(make_env, seed=seed, logger_kwargs=dict(output_dir=out), **kwargs)

@@ -459,14 +459,18 @@ def test_real_dqn_run_resume_test_policy_and_plot_through_the_command_line(tmp_p
 
 
 def test_two_process_ppo_run_resumes_with_both_processes(tmp_path):
-    """--cpu 2 for one epoch, then --resume to two: the resumed run is again two processes, same folder."""
+    """--cpu 2 for one epoch, then --resume to two: the resumed run is again two processes, same folder.
+
+    Each process steps its own two environments (--num_envs 2), and the resume keeps that too.
+    """
     data = str(tmp_path / "data")
     assert run.main(["ppo", "--env", "CartPole-v1", "--exp_name", "pair", "--epochs", "1", "--steps_per_epoch",
                      "400", "--hid", "[8]", "--train_pi_iters", "2", "--train_v_iters", "2", "--cpu", "2",
-                     "--data_dir", data]) == 0
+                     "--num_envs", "2", "--data_dir", data]) == 0
     run_dir = osp.join(data, "pair", "pair_s0")
     with open(osp.join(run_dir, "launch.json")) as f:
-        assert json.load(f)["num_cpu"] == 2
+        launch = json.load(f)
+    assert launch["num_cpu"] == 2 and launch["kwargs"]["num_envs"] == 2
     assert run.main(["--resume", run_dir, "--epochs", "2"]) == 0
     with open(osp.join(run_dir, "progress.txt")) as f:
         rows = [line.split("\t") for line in f.read().splitlines()]
