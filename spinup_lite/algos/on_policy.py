@@ -58,11 +58,10 @@ class GAEBuffer:
     and fills in advantages and rewards-to-go. At the end of the epoch, :meth:`get` hands everything to
     the update as torch tensors and empties the buffer.
 
-    With ``num_envs`` environments stepped side by side, each environment owns a contiguous block of
-    ``size // num_envs`` rows (environment ``i``: rows ``i * steps_per_env`` to ``(i + 1) * steps_per_env``),
-    so each one's trajectories lie in consecutive rows, and each is finished on its own, with its own
-    bootstrap value: GAE never runs across two environments. With one environment this is exactly the
-    single-stream buffer of Spinning Up.
+    With ``num_envs`` environments stepped side by side, the rows are in time order, all environments' steps
+    of time ``t`` together (rows ``t * num_envs`` to ``(t + 1) * num_envs``), and each environment's
+    trajectories are finished on their own, with their own bootstrap value: GAE never runs from one
+    environment into another. With one environment this is exactly the single-stream buffer of Spinning Up.
 
     Args:
         obs_shape (tuple): shape of one observation, e.g. ``(obs_dim,)``.
@@ -84,31 +83,31 @@ class GAEBuffer:
         self.ret_buf = np.zeros(size, dtype=np.float32)   # rewards-to-go, the targets for V
         self.gamma, self.lam = gamma, lam
         self.num_envs, self.steps_per_env = num_envs, size // num_envs
-        # Views [num_envs, steps_per_env, ...] of the same memory: row t of environment i is
-        # obs_buf[i * steps_per_env + t], so store() writes one step of every environment at once.
-        self._obs_by_env = self.obs_buf.reshape((num_envs, self.steps_per_env) + tuple(obs_shape))
-        self._act_by_env = self.act_buf.reshape((num_envs, self.steps_per_env) + tuple(act_shape))
-        self._rew_by_env = self.rew_buf.reshape(num_envs, self.steps_per_env)
+        # Views [steps_per_env, num_envs, ...] of the same memory: [t, i] is environment i's step t, so
+        # store() writes a whole time step with one (cheap) integer index, and [start:end, i] is a
+        # trajectory of environment i.
+        self.by_step = {name: getattr(self, name + "_buf").reshape((self.steps_per_env, num_envs)
+                                                                    + getattr(self, name + "_buf").shape[1:])
+                        for name in ("obs", "act", "rew", "val", "logp", "adv", "ret")}
         self.ptr = 0                                              # the time step stored next (per environment)
         self.path_start = np.zeros(num_envs, dtype=np.int64)      # where each environment's trajectory began
         self.max_size = size
 
     def store(self, obs, act, rew):
-        """Append one step of every environment: observations, actions taken in them, rewards received.
+        """Append one time step of every environment: observations, actions taken in them, rewards received.
 
         Shapes ``[num_envs, *obs_shape]``, ``[num_envs, *act_shape]`` and ``[num_envs]``; with one
         environment, one step's ``[*obs_shape]``, ``[*act_shape]`` and a scalar do as well.
         """
         assert self.ptr < self.steps_per_env, "buffer full: call get() before storing more"
-        self._obs_by_env[:, self.ptr] = obs
-        self._act_by_env[:, self.ptr] = act
-        self._rew_by_env[:, self.ptr] = rew
+        self.by_step["obs"][self.ptr] = obs
+        self.by_step["act"][self.ptr] = act
+        self.by_step["rew"][self.ptr] = rew
         self.ptr += 1
 
     def _path(self, env):
-        """The rows of environment ``env``'s open trajectory (a slice of the flat buffers)."""
-        offset = env * self.steps_per_env
-        return slice(offset + int(self.path_start[env]), offset + self.ptr)
+        """Index of environment ``env``'s open trajectory in the ``by_step`` views."""
+        return slice(int(self.path_start[env]), self.ptr), env
 
     def current_path(self, env=0):
         """Observations ``[n, *obs_shape]`` and actions ``[n, *act_shape]`` of environment ``env``'s open trajectory.
@@ -116,7 +115,7 @@ class GAEBuffer:
         They are tensors sharing memory with the buffer (no copy), for evaluating V and log pi on them.
         """
         path = self._path(env)
-        return torch.from_numpy(self.obs_buf[path]), torch.from_numpy(self.act_buf[path])
+        return torch.from_numpy(self.by_step["obs"][path]), torch.from_numpy(self.by_step["act"][path])
 
     def finish_path(self, vals, logps, last_val=0.0, env=0):
         """Close the current trajectory of ``n`` steps of environment ``env``: store its estimates, compute its targets.
@@ -132,15 +131,15 @@ class GAEBuffer:
         ``delta_t = r_t + gamma * V_{t+1} - V_t``, advantage ``A_t = sum_k (gamma*lam)**k * delta_{t+k}``,
         reward-to-go ``R_t = sum_k gamma**k * r_{t+k} + gamma**(T-t) * last_val``.
         """
-        path = self._path(env)
-        self.val_buf[path] = vals
-        self.logp_buf[path] = logps
-        rews = np.append(self.rew_buf[path], last_val)
-        vals = np.append(self.val_buf[path], last_val)
+        path, buf = self._path(env), self.by_step
+        buf["val"][path] = vals
+        buf["logp"][path] = logps
+        rews = np.append(buf["rew"][path], last_val)
+        vals = np.append(buf["val"][path], last_val)
         deltas = rews[:-1] + self.gamma * vals[1:] - vals[:-1]
-        self.adv_buf[path] = discount_cumsum(deltas, self.gamma * self.lam)
+        buf["adv"][path] = discount_cumsum(deltas, self.gamma * self.lam)
         # The bootstrap value sits after the last reward, so it enters every reward-to-go, discounted.
-        self.ret_buf[path] = discount_cumsum(rews, self.gamma)[:-1]
+        buf["ret"][path] = discount_cumsum(rews, self.gamma)[:-1]
         self.path_start[env] = self.ptr
 
     def get(self):

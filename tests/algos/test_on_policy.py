@@ -338,18 +338,22 @@ def test_two_env_rollout_gae_per_environment_by_hand():
     gamma, lam = 0.5, 0.5
     envs = [_CountingEnv(term_at=3), gym.wrappers.TimeLimit(_CountingEnv(term_at=100), max_episode_steps=2)]
     buf, stored = _collect_envs(envs, steps=8, max_ep_len=100, gamma=gamma, lam=lam)
-    # Rows 0-3 are environment 0's steps, rows 4-7 environment 1's; each starts from a reset state (0) and
-    # no reset step is stored: a reset observation is the first of the next trajectory.
-    np.testing.assert_allclose(buf.obs_buf[:, 0], [0, 1, 2, 0, 0, 1, 0, 1])
+    # The rows are in time order, both environments' steps of time t together: reshaped [t, env] and
+    # transposed, row 0 is environment 0's epoch, row 1 environment 1's. Each starts from a reset state (0)
+    # and no reset step is stored: a reset observation is the first of the next trajectory.
+    def per_env(flat):
+        return flat.reshape(4, 2).T
+
+    np.testing.assert_allclose(per_env(buf.obs_buf[:, 0]), [[0, 1, 2, 0], [0, 1, 0, 1]])
     # Rewards-to-go. Env 0: terminated (no bootstrap), then 1 + gamma * V. Env 1: bootstrapped with V = 5
     # at each time limit, never with the other environment's values.
-    np.testing.assert_allclose(buf.ret_buf, [1 + gamma + gamma ** 2, 1 + gamma, 1.0, 1 + gamma * 5,
-                                             1 + gamma + gamma ** 2 * 5, 1 + gamma * 5,
-                                             1 + gamma + gamma ** 2 * 5, 1 + gamma * 5])
+    np.testing.assert_allclose(per_env(buf.ret_buf), [[1 + gamma + gamma ** 2, 1 + gamma, 1.0, 1 + gamma * 5],
+                                                      [1 + gamma + gamma ** 2 * 5, 1 + gamma * 5,
+                                                       1 + gamma + gamma ** 2 * 5, 1 + gamma * 5]])
     # GAE: delta = r + gamma * V' - V is 1 + 2.5 - 5 = -1.5 with a bootstrap or a next state, 1 - 5 = -4 at
     # the terminal step; A_t = delta_t + gamma * lam * A_{t+1} within each trajectory only.
-    np.testing.assert_allclose(buf.adv_buf, [-1.5 + 0.25 * (-1.5 + 0.25 * -4), -1.5 + 0.25 * -4, -4, -1.5,
-                                             -1.5 + 0.25 * -1.5, -1.5, -1.5 + 0.25 * -1.5, -1.5])
+    np.testing.assert_allclose(per_env(buf.adv_buf), [[-1.5 + 0.25 * (-1.5 + 0.25 * -4), -1.5 + 0.25 * -4, -4, -1.5],
+                                                      [-1.5 + 0.25 * -1.5, -1.5, -1.5 + 0.25 * -1.5, -1.5]])
     # Finished episodes in the order they ended (env 1 at step 2, env 0 at step 3, env 1 at step 4);
     # env 0's last, cut one is not logged.
     assert stored["EpRet"] == [2.0, 3.0, 2.0] and stored["EpLen"] == [2, 3, 2]
