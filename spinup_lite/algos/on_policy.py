@@ -89,6 +89,8 @@ class GAEBuffer:
         self.by_step = {name: getattr(self, name + "_buf").reshape((self.steps_per_env, num_envs)
                                                                     + getattr(self, name + "_buf").shape[1:])
                         for name in ("obs", "act", "rew", "val", "logp", "adv", "ret")}
+        # (The three store() writes to, as attributes: it runs on every step, a dict look-up is not free.)
+        self._obs_steps, self._act_steps, self._rew_steps = (self.by_step[name] for name in ("obs", "act", "rew"))
         self.ptr = 0                                              # the time step stored next (per environment)
         self.path_start = np.zeros(num_envs, dtype=np.int64)      # where each environment's trajectory began
         self.max_size = size
@@ -100,10 +102,9 @@ class GAEBuffer:
         environment, one step's ``[*obs_shape]``, ``[*act_shape]`` and a scalar do as well.
         """
         assert self.ptr < self.steps_per_env, "buffer full: call get() before storing more"
-        self.by_step["obs"][self.ptr] = obs
-        self.by_step["act"][self.ptr] = act
-        self.by_step["rew"][self.ptr] = rew
-        self.ptr += 1
+        t = self.ptr
+        self._obs_steps[t], self._act_steps[t], self._rew_steps[t] = obs, act, rew
+        self.ptr = t + 1
 
     def _path(self, env):
         """Index of environment ``env``'s open trajectory in the ``by_step`` views."""
