@@ -227,12 +227,13 @@ def collect_epoch(envs, ac, buf, logger, max_ep_len):
         low, high = action_space.low, action_space.high
     # One float32 tensor [n_envs, *obs_shape] reused for every step's observations: filling it through a
     # numpy view of the same memory converts the envs' float64 observations without allocating on each step.
-    obs_tensor = torch.zeros((n_envs,) + envs[0].observation_space.shape, dtype=torch.float32)
+    # With one environment the tensor is a single observation, [obs_dim], whose one-sample kernels are the
+    # cheapest (and give the numbers of Spinning Up's one-environment loop, to the last bit).
+    obs_shape = envs[0].observation_space.shape
+    obs_tensor = torch.zeros(((n_envs,) if n_envs > 1 else ()) + obs_shape, dtype=torch.float32)
     obs_tensor = obs_tensor.double() if bugs.on("observations_float64") else obs_tensor   # debugging atlas
-    obs_array = obs_tensor.numpy()
-    # One environment: the policy gets a single observation, [obs_dim], whose one-sample kernel is the
-    # cheapest (and gives the numbers of the one-environment loop of Spinning Up, to the last bit).
-    policy_input = obs_tensor[0] if n_envs == 1 else obs_tensor
+    obs_array = obs_tensor.numpy().reshape((n_envs,) + obs_shape)   # [n_envs, *obs_shape], the same memory
+    obs_of_env = [obs_tensor] if n_envs == 1 else list(obs_tensor)  # environment i's row, as a tensor
     action_shape = (n_envs,) + action_space.shape
     vvals = []
 
@@ -247,21 +248,27 @@ def collect_epoch(envs, ac, buf, logger, max_ep_len):
             terminal = terminated
             terminal = episode_over if bugs.on("truncation_as_terminal") else terminal   # debugging atlas
             terminal = False if bugs.on("done_ignored") else terminal                     # debugging atlas
-            last_val = 0.0 if terminal else float(ac.v(obs_tensor[i]))
+            last_val = 0.0 if terminal else float(ac.v(obs_of_env[i]))
         buf.finish_path(vals.numpy(), logps.numpy(), last_val, env=i)
         vvals.append(vals.numpy())
 
     for i, env in enumerate(envs):
         obs_array[i] = env.reset()[0]
     ep_ret, ep_len = [0.0] * n_envs, [0] * n_envs
+    # The step's rewards in an array: copying it into the buffer is cheaper than converting a list (of numpy
+    # floats, for MuJoCo) on every step. float64, as the environments return them; the buffer rounds.
+    rewards = np.zeros(n_envs)
     for t in range(buf.steps_per_env):
-        actions = ac.act(policy_input).reshape(action_shape)   # one forward pass for all environments
+        actions = ac.act(obs_tensor)   # one forward pass for all environments
         # The policy's Gaussian is unbounded: the buffer keeps the raw action (its log-probability is what
         # the update needs); only the environment sees it clipped to the action bounds.
         # (ndarray.clip rather than np.clip: the same result, with a third of np.clip's call overhead.)
-        sent = actions.clip(low, high) if box_actions else actions
-        results = [env.step(a) for env, a in zip(envs, sent)]   # (next_obs, rew, terminated, truncated, info)
-        buf.store(obs_array, actions, [result[1] for result in results])
+        sent = (actions.clip(low, high) if box_actions else actions).reshape(action_shape)
+        results = []   # (next_obs, rew, terminated, truncated, info) of each environment
+        for i, env in enumerate(envs):
+            results.append(env.step(sent[i]))
+            rewards[i] = results[i][1]
+        buf.store(obs_array, actions, rewards)
 
         epoch_ended = t == buf.steps_per_env - 1
         for i, (next_obs, rew, terminated, truncated, _) in enumerate(results):
