@@ -394,7 +394,14 @@ def test_num_envs_must_divide_the_epoch(tmp_path):
 
 @pytest.mark.parametrize("name", ["cartpole", "pendulum"])
 def test_default_rows_equal_the_code_before_num_envs(name, tmp_path):
-    """One environment and full batches give the rows of the code before num_envs, to the last digit."""
+    """One environment and full batches give the rows of the code before num_envs.
+
+    On the machine that made the committed rows they are equal as text, to the last digit. Another CPU or
+    build may round a matrix product's last bit differently, so the comparison is: the same columns, the
+    same counts (epochs, steps, episode lengths and returns, which are integers here or means of integers)
+    and every float within rtol 1e-5 / atol 1e-6 (LossPi of normalised advantages is ~1e-8 by construction).
+    A change of semantics (another bootstrap, another order of updates, a lost step) moves the values by far
+    more than that."""
     sys.path.insert(0, os.path.join(REPO_ROOT, "scripts"))
     try:
         import on_policy_reference_rows as reference
@@ -403,7 +410,10 @@ def test_default_rows_equal_the_code_before_num_envs(name, tmp_path):
     rows = reference.ppo_run(reference.RUNS[name], str(tmp_path))
     with open(os.path.join(REPO_ROOT, "tests", "algos", "reference_rows", "ppo_%s.tsv" % name)) as f:
         expected = list(csv.reader(f, delimiter="\t"))
-    assert rows == expected
+    assert rows[0] == expected[0] and len(rows) == len(expected)
+    got, want = np.array(rows[1:], dtype=float), np.array(expected[1:], dtype=float)
+    assert np.allclose(got, want, rtol=1e-5, atol=1e-6), \
+        f"rows differ from the code before num_envs:\n{rows}\nexpected\n{expected}"
 
 
 def test_resume_with_two_envs_gives_the_same_run(tmp_path):
