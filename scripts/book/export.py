@@ -101,6 +101,8 @@ def write_config(language: str, path: Path) -> None:
     sphinx["html_css_files"] = [*sphinx.get("html_css_files", []), "export.css"]
     # The EPUB's maths as MathML (book/_ext/epub_mathml.py), the PDF's typeset by MathJax.
     config["sphinx"]["local_extensions"]["epub_mathml"] = str(REPO_ROOT / "book" / "_ext")
+    # The EPUB's reading order under the pages' real names (book/_ext/epub_spine.py says what Sphinx gets wrong).
+    config["sphinx"]["local_extensions"]["epub_spine"] = str(REPO_ROOT / "book" / "_ext")
     sphinx["html_math_renderer"] = "mathjax"
     sphinx["epub_math_renderer"] = "mathml"
     sphinx.update({
@@ -127,7 +129,9 @@ def sphinx_build(language: str, builder: str, work: Path, parts) -> Path:
     write_config(language, config)
     builder_args = ["--builder", "singlehtml"] if builder == "singlehtml" else ["--builder", "custom",
                                                                               "--custom-builder", builder]
-    command = ["jupyter-book", "build", ".", "--toc", str(toc), "--config", str(config), "--path-output", str(work),
+    # The jupyter-book beside this interpreter (the venv's), so the script also runs with the venv not activated.
+    beside = Path(sys.executable).with_name("jupyter-book")
+    command = [str(beside) if beside.exists() else "jupyter-book", "build", ".", "--toc", str(toc), "--config", str(config), "--path-output", str(work),
                *builder_args, "--keep-going"]
     log = work / f"{builder}.log"
     with log.open("w", encoding="utf-8") as out:

@@ -96,11 +96,37 @@ def check_chinese_pdf(small_book):
     assert CJK_FONT in path.read_bytes(), "the Chinese text is not set in Noto Sans CJK SC"
 
 
+def dangling_spine_entries(opf):
+    """The reading-order entries (``itemref``) of an EPUB's package file that name no manifest item."""
+    items = set(re.findall(r'<item [^>]*id="([^"]+)"', opf))
+    return [idref for idref in re.findall(r'<itemref idref="([^"]+)"', opf) if idref not in items]
+
+
+def test_a_dangling_spine_entry_is_found():
+    opf = '<item id="epub-1" href="a.xhtml" /><itemref idref="epub-1" /><itemref idref="epub-9" />'
+    assert dangling_spine_entries(opf) == ["epub-9"]
+
+
+def test_toc_links_are_normalised_for_the_epub_spine():
+    sys.path.insert(0, str(REPO_ROOT / "book" / "_ext"))
+    try:
+        import epub_spine
+    finally:
+        sys.path.pop(0)
+    assert epub_spine.normalised("book/zh/../terminology.xhtml#x") == "book/terminology.xhtml#x"
+    assert epub_spine.normalised("book/zh/ppo.xhtml") == "book/zh/ppo.xhtml"
+
+
 def check_epub(small_book, language):
     path = small_book / f"spinup-lite-{language}.epub"
     check_contents(epub_text(path), language, path.name)
     with zipfile.ZipFile(path) as book:
         opf = next(book.read(name).decode() for name in book.namelist() if name.endswith(".opf"))
+    # Every page of the reading order is a file of the book (book/_ext/epub_spine.py: Sphinx left one dangling).
+    assert not dangling_spine_entries(opf), f"spine entries without a file: {dangling_spine_entries(opf)}"
+    # ... and the terminology page (outside the language's folder) is in it once, in the reading order.
+    terminology = re.search(r'<item id="([^"]+)" href="book/terminology.xhtml"', opf).group(1)
+    assert re.findall(rf'<itemref idref="{terminology}"( linear="no")? />', opf) == [""], opf
     assert f"<dc:language>{'zh-CN' if language == 'zh' else 'en'}</dc:language>" in opf
     # The maths as MathML (book/_ext/epub_mathml.py), declared as EPUB 3 wants, none of it left as TeX.
     page = f"book/{language}/notation.xhtml"
@@ -167,4 +193,6 @@ def test_the_whole_course_files_that_make_built(path):
     if path.suffix == ".epub":
         with zipfile.ZipFile(path) as book:
             markup = " ".join(book.read(name).decode("utf-8") for name in book.namelist() if name.endswith(".xhtml"))
+            opf = next(book.read(name).decode() for name in book.namelist() if name.endswith(".opf"))
         assert markup.count("<math ") > 1000 and "math-tex-fallback" not in markup, "maths not all MathML"
+        assert not dangling_spine_entries(opf), f"spine entries without a file: {dangling_spine_entries(opf)}"
