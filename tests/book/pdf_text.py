@@ -25,9 +25,15 @@ def squeeze(text: str) -> str:
     return re.sub(r"\s+", "", unicodedata.normalize("NFKC", text))
 
 
-def pdf_text(path: Path) -> str:
-    """All the text of a PDF file, page after page."""
-    if shutil.which("pdftotext"):
+def pdf_text(path: Path, poppler_if_installed: bool = False) -> str:
+    """All the text of a PDF file, page after page.
+
+    By default always the reader below, so a check gives the same text on every machine (poppler writes
+    MathJax's typeset equations differently, so the small book's equation check is written against this
+    reader). ``poppler_if_installed=True`` uses ``pdftotext`` when present: the whole course's PDFs (400+
+    pages) take this reader over ten minutes each, pdftotext seconds, and their check needs only the titles.
+    """
+    if poppler_if_installed and shutil.which("pdftotext"):
         return subprocess.run(["pdftotext", "-enc", "UTF-8", str(path), "-"], capture_output=True, text=True,
                               check=True, timeout=120).stdout
     return ChromiumPdf(path.read_bytes()).text()

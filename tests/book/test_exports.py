@@ -182,7 +182,7 @@ def test_the_whole_course_files_that_make_built(path):
     """`make pdf` / `make epub` files: every chapter title of the language, Chinese in the zh files, and in
     the EPUBs all the maths as MathML."""
     language = path.stem.rsplit("-", 1)[-1]
-    text = normal(pdf_text(path) if path.suffix == ".pdf" else epub_text(path))
+    text = normal(pdf_text(path, poppler_if_installed=True) if path.suffix == ".pdf" else epub_text(path))
     missing = [name for name in sorted(p.stem for p in (REPO_ROOT / "book" / language).glob("*.md"))
                if normal(title(language, name)) not in text]
     assert not missing, f"{path.name} lacks the chapters {missing}"
