@@ -116,6 +116,35 @@ def _rows(run_dir):
     return [dict(zip(header, line.split("\t"))) for line in lines[1:]]
 
 
+def _kill_worker_once_a_run_there_has_logged_an_epoch(worker, driver, driver_log, seconds=240):
+    """SIGKILL the worker node's process group as soon as one of its runs has logged its first epoch (the grid is
+    then under way on both nodes); returns the run folders that node had open.
+
+    Finding the node's runs walks its process tree (slow on a loaded machine); a run's epochs take a fraction of a
+    second. So the slow scan only finds a run, and its progress file is then read every 50 ms until its first row
+    is there: the kill cannot miss the window between the first row and the run's end. Fails at once, with the
+    driver's output, if the grid ends before any run reached the worker node."""
+    deadline = time.time() + seconds
+    while time.time() < deadline:
+        if driver.poll() is not None:
+            with open(driver_log) as f:
+                raise AssertionError("the grid ended before a run on the worker node had logged an epoch:\n"
+                                     + f.read()[-3000:])
+        for folder in _runs_on(worker):
+            watch_until = time.time() + 30
+            while time.time() < watch_until:
+                rows = len(_rows(folder))
+                if rows >= EPOCHS:   # finished in between (only on a very slow scan): look for the next run
+                    break
+                if rows >= 1:
+                    under_way = _runs_on(worker) | {folder}
+                    os.killpg(worker.pid, signal.SIGKILL)
+                    return under_way
+                time.sleep(0.05)
+        time.sleep(0.2)
+    raise AssertionError("timed out after %d s waiting for a run under way on the worker node" % seconds)
+
+
 def test_the_suite_completes_on_two_ray_nodes_when_the_worker_node_dies(tmp_path, two_node_cluster):
     address, worker = two_node_cluster
     data_dir = str(tmp_path / "bench")
@@ -123,25 +152,20 @@ def test_the_suite_completes_on_two_ray_nodes_when_the_worker_node_dies(tmp_path
                "--envs", "CartPole-v1", "--algos", *ALGOS, "--seeds", *map(str, SEEDS), "--epochs", str(EPOCHS),
                "--data_dir", data_dir]
     started = time.time()
-    driver = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                              env=dict(os.environ, SPINUP_LITE_WAIT="0", RAY_USAGE_STATS_ENABLED="0"))
+    # The driver's output goes to a file, not a pipe: nobody reads a pipe while the test watches the worker node,
+    # and a full one would stall the driver.
+    driver_log = str(tmp_path / "driver.log")
+    with open(driver_log, "w") as log:
+        driver = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT,
+                                  env=dict(os.environ, SPINUP_LITE_WAIT="0", RAY_USAGE_STATS_ENABLED="0"))
     try:
-        # Kill the worker node once one of its runs has logged an epoch: the grid is then under way on both.
-        killed = set()
-
-        def worker_run_under_way():
-            for folder in _runs_on(worker):
-                if osp.isfile(osp.join(folder, "progress.txt")) and len(_rows(folder)) >= 1:
-                    killed.update(_runs_on(worker))
-                    return True
-            return False
-
-        _wait_for(worker_run_under_way, 240, "a run under way on the worker node")
-        os.killpg(worker.pid, signal.SIGKILL)
-        output, _ = driver.communicate(timeout=300)
+        killed = _kill_worker_once_a_run_there_has_logged_an_epoch(worker, driver, driver_log)
+        driver.wait(timeout=300)
     finally:
         if driver.poll() is None:
             driver.kill()
+    with open(driver_log) as f:
+        output = f.read()
     assert driver.returncode == 0, output[-3000:]
     assert killed, "no run was found on the worker node when it was killed"
     names = ["%s_cartpole-v1" % algo for algo in ALGOS]
