@@ -1,20 +1,18 @@
 """Tests of bench/bench_ppo_cartpole.py: the solve criterion both libraries are timed by, and its settings."""
 import ast
-import importlib.util
 import os.path as osp
 
 import gymnasium as gym
 import numpy as np
 import pytest
 
+from bench_scripts import load_bench_script
+
 REPO = osp.dirname(osp.dirname(osp.dirname(osp.abspath(__file__))))
 
 
 def _load():
-    spec = importlib.util.spec_from_file_location("bench_ppo_cartpole", osp.join(REPO, "bench", "bench_ppo_cartpole.py"))
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_bench_script("bench_ppo_cartpole")
 
 
 class _FixedLength(gym.Env):

@@ -1,5 +1,4 @@
 """Tests of bench/ppo_value_regime.py: spinup_lite's PPO with SB3's value-function regime."""
-import importlib.util
 import os
 import os.path as osp
 import subprocess
@@ -8,14 +7,13 @@ import sys
 import gymnasium as gym
 import torch
 
+from bench_scripts import load_bench_script
+
 REPO = osp.dirname(osp.dirname(osp.dirname(osp.abspath(__file__))))
 
 
 def _load():
-    spec = importlib.util.spec_from_file_location("ppo_value_regime", osp.join(REPO, "bench", "ppo_value_regime.py"))
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_bench_script("ppo_value_regime")
 
 
 def test_the_value_function_takes_exactly_the_policy_steps_at_the_policy_learning_rate(tmp_path, monkeypatch):

@@ -3,7 +3,6 @@
 The budgets' settings are checked without training. The commands themselves run their smoke budget on
 CartPole-v1 or Pendulum-v1: a few hundred steps per run.
 """
-import importlib.util
 import os
 import os.path as osp
 import signal
@@ -18,16 +17,15 @@ import torch
 from spinup_lite.utils.errors import UserError
 from spinup_lite.utils.run_utils import run_state
 
+from bench_scripts import load_bench_script
+
 REPO = osp.dirname(osp.dirname(osp.dirname(osp.abspath(__file__))))
 SUITE = osp.join(REPO, "bench", "returns_suite.py")
 SB3_SUITE = osp.join(REPO, "bench", "sb3_returns.py")
 
 
 def _load_suite():
-    spec = importlib.util.spec_from_file_location("returns_suite", SUITE)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_bench_script("returns_suite")
 
 
 def _command(script, *args):
@@ -89,9 +87,7 @@ def test_zoo_budget_runs_dqn_at_the_zoo_settings_of_each_task(tmp_path):
     """The zoo budget: our dqn with 5 seeds and SB3's with 3, on the four tasks, each with its own length and
     the Zoo's settings for it; the MuJoCo families have no runs in it, and DQN none in the course budget."""
     suite = _load_suite()
-    spec = importlib.util.spec_from_file_location("sb3_returns", SB3_SUITE)
-    sb3 = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(sb3)
+    sb3 = load_bench_script("sb3_returns")
     algorithms = dict(suite.spinup_algorithms(), sb3_dqn=(suite.DISCRETE, sb3.sb3_dqn))
     runs = []
     for grid, thunk in suite.build_grids(suite.BUDGETS["zoo"], algorithms, suite.DISCRETE_ENVS):
@@ -279,9 +275,7 @@ def test_sb3_replay_buffer_comes_back_row_for_row(tmp_path):
     import gymnasium as gym
     from stable_baselines3.common.buffers import ReplayBuffer
 
-    spec = importlib.util.spec_from_file_location("sb3_returns", SB3_SUITE)
-    sb3_returns = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(sb3_returns)
+    sb3_returns = load_bench_script("sb3_returns")
     env = gym.make("Pendulum-v1")
     rng = numpy.random.default_rng(0)
     for added in (7, 13):                         # 13 steps wrap the 10-row buffer round
@@ -302,9 +296,7 @@ def test_sb3_zoo_settings_cover_the_two_tasks_and_refuse_others():
     """The Zoo tables hold Hopper-v5 and HalfCheetah-v5 (the v4 entries); any other task is a one-line error
     before anything trains (SAC's and TD3's settings are the Zoo's MuJoCo defaults, not for Pendulum)."""
     pytest.importorskip("stable_baselines3", reason="bench/requirements.txt installs stable-baselines3")
-    spec = importlib.util.spec_from_file_location("sb3_returns", SB3_SUITE)
-    sb3_returns = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(sb3_returns)
+    sb3_returns = load_bench_script("sb3_returns")
     assert set(sb3_returns.ZOO_PPO) == {"Hopper-v5", "HalfCheetah-v5"}
     # Hopper-v4's entry of hyperparams/ppo.yml, field by field
     assert dict(zip(sb3_returns.ZOO_PPO_FIELDS, sb3_returns.ZOO_PPO["Hopper-v5"])) == dict(
