@@ -3,7 +3,8 @@
 #   1. the package's tests, the bilingual/pairing checks and the autograder tests (pytest, 2 workers)
 #   2. every notebook under notebooks/, executed top to bottom in its own folder once per language by nbval
 #      under pytest (one test item per code cell; any cell error fails), its outputs kept in the build's
-#      jupyter-cache (scripts/book/nbval_cache.py); in the same session, every exercise's reference solution
+#      jupyter-cache (scripts/book/nbval_cache.py), each kernel forked from a server with torch imported
+#      (scripts/book/forked_kernel.py); in the same session, every exercise's reference solution
 #      graded at full marks and every template at zero (exercises/test_exercises.py)
 #   3. the book build, which reads the outputs from that cache and executes nothing (any warning fails)
 #   4. the Chinese EPUB of the whole course from the same cache, then opened and checked (every chapter title,

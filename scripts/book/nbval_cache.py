@@ -21,6 +21,9 @@ pytest's report as ``notebooks/en/ppo.ipynb::Cell 7`` with its traceback. This p
    executes every notebook anyway.
 3. **A page stops at its first error**, as Jupyter's "Run all" does: the cells after a failing one are
    skipped instead of failing one after another on names the broken cell never defined.
+4. **Kernels start warm.** With ``--nbval-current-env`` (execute.py), each kernel is forked from a server that
+   has imported torch, numpy, gymnasium and ipykernel (forked_kernel.py), one server per process that runs
+   notebooks: about 2 s of CPU less per kernel, for the same start a fresh kernel gets.
 
 With pytest-xdist, ``--dist loadfile`` keeps each notebook's cells on one worker, in order (and
 ``--no-loadscope-reorder`` keeps the order this plugin sets): other test files first (the exercises, graded
@@ -190,6 +193,52 @@ def prepare_environment(root: Path) -> None:
 
 
 # ---------------------------------------------------------------------------------------------------------
+# Kernels forked from a warm server (forked_kernel.py)
+
+
+def start_kernel_server(config) -> None:
+    """In a process that runs notebooks (an xdist worker, or pytest without xdist): start forked_kernel.py's
+    server and make nbval's kernel (``--nbval-current-env``) its client, so that each page's kernel starts with
+    torch, numpy, gymnasium and ipykernel imported. ``SPINUP_LITE_FORK_KERNELS=0`` keeps fresh kernels. The
+    first kernel waits for the server to be up (as long as one import of torch, which it saves); if the server
+    has died, kernels start fresh."""
+    if os.environ.get("SPINUP_LITE_FORK_KERNELS", "1") == "0":
+        return
+    if getattr(config.option, "numprocesses", None) and not hasattr(config, "workerinput"):
+        return   # the xdist controller runs no cell
+    import tempfile
+
+    import forked_kernel
+    import nbval.kernel
+
+    folder = tempfile.mkdtemp(prefix="spinup_lite_kernels_")
+    path = os.path.join(folder, "server")
+    server = subprocess.Popen([sys.executable, forked_kernel.__file__, "serve", path], stdin=subprocess.DEVNULL)
+    os.environ[forked_kernel.SERVER_ENV] = path
+    config._kernel_server = (server, folder)
+    original = nbval.kernel.NbvalKernelspecManager.get_kernel_spec
+
+    def get_kernel_spec(self, kernel_name):
+        spec = original(self, kernel_name)
+        if kernel_name == nbval.kernel.CURRENT_ENV_KERNEL_NAME:
+            deadline = time.time() + 120
+            while server.poll() is None and not os.path.exists(path) and time.time() < deadline:
+                time.sleep(0.05)
+            spec.argv = [sys.executable, forked_kernel.__file__, "kernel", "-f", "{connection_file}"]
+        return spec
+
+    nbval.kernel.NbvalKernelspecManager.get_kernel_spec = get_kernel_spec
+
+
+def pytest_unconfigure(config):
+    server, folder = getattr(config, "_kernel_server", (None, None))
+    if server is not None:
+        server.terminate()
+        server.wait()
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+# ---------------------------------------------------------------------------------------------------------
 # pytest hooks
 
 
@@ -210,6 +259,7 @@ def pytest_configure(config):
         return
     root = Path(config.rootpath)
     prepare_environment(root)
+    start_kernel_server(config)
     config._nbval_state = {}
     worker_input = getattr(config, "workerinput", None)
     if worker_input is not None:  # an xdist worker: the controller has opened the cache already

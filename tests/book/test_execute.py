@@ -55,6 +55,9 @@ def run_notebooks(root: Path, *extra: str, folder: str = "notebooks") -> subproc
     command = execute.pytest_command([root / folder], workers=1, timeout=60)
     command[3:3] = ["-p", "nbval_cache", "--rootdir", str(root)]
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(SCRIPTS), os.environ.get("PYTHONPATH", "")]))
+    # These pages import nothing heavy: a warm kernel server (one import of torch) would cost more than it saves,
+    # except in the test of the server itself, which sets the variable.
+    env.setdefault("SPINUP_LITE_FORK_KERNELS", "0")
     return subprocess.run(command + list(extra), cwd=root, capture_output=True, text=True, env=env, timeout=300)
 
 
@@ -161,6 +164,23 @@ def test_every_chinese_chapter_names_its_own_kernel():
     for path in notebooks:
         spec_ = nbformat.read(path, as_version=4).metadata["kernelspec"]
         assert spec_["name"] == "python3" and spec_["display_name"] == KERNELS[path.parent.name], path
+
+
+@pytest.mark.parametrize("fork", ["1", "0"])
+def test_kernels_are_forked_from_a_warm_server_unless_switched_off(tmp_path, monkeypatch, fork):
+    """Each page's kernel comes from scripts/book/forked_kernel.py's server, torch already imported, in the
+    page's folder (tests/book/test_forked_kernel.py checks the rest); SPINUP_LITE_FORK_KERNELS=0 starts fresh
+    kernels, which have imported nothing."""
+    monkeypatch.setenv("SPINUP_LITE_FORK_KERNELS", fork)
+    make_course(tmp_path, code="import sys\nfrom pathlib import Path\n"
+                               "print('torch' in sys.modules, Path.cwd().name)")
+    result = run_notebooks(tmp_path)
+    assert result.returncode == 0, result.stdout + result.stderr
+    cache = get_cache(str(tmp_path / "_build" / ".jupyter_cache"))
+    for language in ("en", "zh"):
+        source = read_myst_markdown_notebook((tmp_path / "book" / language / "page.md").read_text())
+        _, merged = cache.merge_match_into_notebook(source)
+        assert printed(merged) == f"{fork == '1'} {language}\nsecond cell\n"
 
 
 def test_execute_py_refuses_a_missing_notebook_in_one_line(capsys):
