@@ -218,10 +218,11 @@ def start_kernel_server(config) -> None:
     config._kernel_server = (server, folder)
     original = nbval.kernel.NbvalKernelspecManager.get_kernel_spec
 
+    deadline = time.time() + 120   # one wait in all, not one per kernel, should the server hang
+
     def get_kernel_spec(self, kernel_name):
         spec = original(self, kernel_name)
         if kernel_name == nbval.kernel.CURRENT_ENV_KERNEL_NAME:
-            deadline = time.time() + 120
             while server.poll() is None and not os.path.exists(path) and time.time() < deadline:
                 time.sleep(0.05)
             spec.argv = [sys.executable, forked_kernel.__file__, "kernel", "-f", "{connection_file}"]

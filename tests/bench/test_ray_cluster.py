@@ -58,12 +58,19 @@ def _blocking(log_path):
 
 
 def _kill_group(process):
+    """SIGTERM to the node's process group, up to 2 s for ``ray start`` to stop its node, then SIGKILL to
+    whatever of the group is left."""
     for sig in (signal.SIGTERM, signal.SIGKILL):
         try:
             os.killpg(process.pid, sig)
         except ProcessLookupError:
             return
-        time.sleep(2)
+        if sig == signal.SIGTERM:
+            try:
+                process.wait(timeout=2)
+            except subprocess.TimeoutExpired:
+                pass
+    process.wait()
 
 
 @pytest.fixture
