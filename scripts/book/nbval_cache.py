@@ -23,7 +23,8 @@ pytest's report as ``notebooks/en/ppo.ipynb::Cell 7`` with its traceback. This p
    skipped instead of failing one after another on names the broken cell never defined.
 4. **Kernels start warm.** With ``--nbval-current-env`` (execute.py), each kernel is forked from a server that
    has imported torch, numpy, gymnasium and ipykernel (forked_kernel.py), one server per process that runs
-   notebooks: about 2 s of CPU less per kernel, for the same start a fresh kernel gets.
+   notebooks, for the same start a fresh kernel gets (the notebook phase of a fresh-clone `make test`: 482 s
+   before, 441 s after, on the 2-core machine).
 
 With pytest-xdist, ``--dist loadfile`` keeps each notebook's cells on one worker, in order (and
 ``--no-loadscope-reorder`` keeps the order this plugin sets): other test files first (the exercises, graded
