@@ -60,6 +60,9 @@ def _exit_code(status):
 def serve(path):
     import importlib
 
+    # Ctrl-C in the terminal reaches the whole process group: pytest stops the server itself (and the server
+    # stops when pytest is gone), so no KeyboardInterrupt traceback from here. Kernels get the usual handler back.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     script_dir = sys.path[0]
     for name in PRELOADED:
         importlib.import_module(name)
@@ -129,6 +132,7 @@ def _become_kernel(request, fds, connection, script_dir, numpy):
     code = 1
     try:
         os.setsid()
+        signal.signal(signal.SIGINT, signal.default_int_handler)
         for target, fd in enumerate(fds):
             os.dup2(fd, target)
             os.close(fd)
