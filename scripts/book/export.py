@@ -131,8 +131,8 @@ def sphinx_build(language: str, builder: str, work: Path, parts) -> Path:
                                                                               "--custom-builder", builder]
     # The jupyter-book beside this interpreter (the venv's), so the script also runs with the venv not activated.
     beside = Path(sys.executable).with_name("jupyter-book")
-    command = [str(beside) if beside.exists() else "jupyter-book", "build", ".", "--toc", str(toc), "--config", str(config), "--path-output", str(work),
-               *builder_args, "--keep-going"]
+    command = [str(beside) if beside.exists() else "jupyter-book", "build", ".", "--toc", str(toc),
+               "--config", str(config), "--path-output", str(work), *builder_args, "--keep-going"]
     log = work / f"{builder}.log"
     with log.open("w", encoding="utf-8") as out:
         result = subprocess.run(command, cwd=REPO_ROOT, stdout=out, stderr=subprocess.STDOUT)

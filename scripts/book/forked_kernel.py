@@ -59,6 +59,7 @@ def _exit_code(status):
 
 def serve(path):
     import importlib
+    import importlib.util
 
     # Ctrl-C in the terminal reaches the whole process group: pytest stops the server itself (and the server
     # stops when pytest is gone), so no KeyboardInterrupt traceback from here. Kernels get the usual handler back.
@@ -71,8 +72,8 @@ def serve(path):
         print("forked_kernel: preloading imported %s; kernels start fresh instead" % ", ".join(loaded),
               file=sys.stderr)
         return 1
-    import numpy
-
+    # What a fresh kernel's sys.argv[0] is; looked up once here rather than by every client.
+    launcher = importlib.util.find_spec("ipykernel_launcher").origin
     environment = {name: os.environ.get(name) for name in IMPORT_TIME_ENV}
     parent = os.getppid()
     listener = socket.socket(socket.AF_UNIX, socket.SOCK_SEQPACKET)
@@ -102,7 +103,7 @@ def serve(path):
                 listener.close()
                 for other in clients.values():
                     other.close()
-                _become_kernel(request, fds, connection, script_dir, numpy)   # never returns
+                _become_kernel(request, fds, connection, script_dir, launcher)   # never returns
             for fd in fds:
                 os.close(fd)
             connection.send(json.dumps({"pid": pid}).encode())
@@ -124,7 +125,7 @@ def serve(path):
     return 0
 
 
-def _become_kernel(request, fds, connection, script_dir, numpy):
+def _become_kernel(request, fds, connection, script_dir, launcher):
     """In the forked child: take the client's folder, environment and streams, then run ipykernel."""
     import atexit
     import threading
@@ -142,7 +143,9 @@ def _become_kernel(request, fds, connection, script_dir, numpy):
         # As ipykernel_launcher: no script folder on sys.path (IPython adds the working folder back itself).
         if sys.path and sys.path[0] == script_dir:
             del sys.path[0]
-        sys.argv = [request["launcher"]] + request["argv"]
+        sys.argv = [launcher] + request["argv"]
+        import numpy   # preloaded: already imported
+
         numpy.random.seed()   # numpy's global generator was seeded once, in the server
 
         def die_with_client():
@@ -185,10 +188,7 @@ def kernel(argv):
     path = os.environ.get(SERVER_ENV)
     if not path or not os.path.exists(path):
         _fresh_kernel(argv)
-    import importlib.util
-
-    request = dict(argv=argv, cwd=os.getcwd(), env=dict(os.environ),
-                   launcher=importlib.util.find_spec("ipykernel_launcher").origin)
+    request = dict(argv=argv, cwd=os.getcwd(), env=dict(os.environ))
     server = socket.socket(socket.AF_UNIX, socket.SOCK_SEQPACKET)
     try:
         server.connect(path)

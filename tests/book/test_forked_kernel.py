@@ -27,15 +27,22 @@ REPORT = ("import json, os, sys, numpy\n"
           "group=os.getpgid(0), probe=os.environ.get('FORKED_KERNEL_PROBE'), random=numpy.random.random())))")
 
 
+def wait_for_socket(path, process=None, seconds=120):
+    """Until the server at ``path`` accepts (its socket appears once it does); fails at once if ``process``, the
+    server, has ended."""
+    deadline = time.time() + seconds
+    while not os.path.exists(path) and time.time() < deadline:
+        assert process is None or process.poll() is None, "the server ended before it accepted"
+        time.sleep(0.1)
+    assert os.path.exists(path), "the server did not start"
+
+
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
     """The warm server, as nbval_cache.py starts it; yields its socket's path once it accepts."""
     path = str(tmp_path_factory.mktemp("server") / "server")
     process = subprocess.Popen([sys.executable, str(SCRIPTS / "forked_kernel.py"), "serve", path])
-    deadline = time.time() + 120
-    while not os.path.exists(path):
-        assert process.poll() is None and time.time() < deadline, "the server did not start"
-        time.sleep(0.1)
+    wait_for_socket(path, process)
     yield path
     process.terminate()
     process.wait()
@@ -167,10 +174,7 @@ def test_the_server_stops_when_the_process_that_started_it_is_gone(tmp_path):
                                 "time.sleep(300)", str(SCRIPTS / "forked_kernel.py"), path],
                                stdout=subprocess.PIPE, text=True)
     server_pid = int(starter.stdout.readline())
-    deadline = time.time() + 120
-    while not os.path.exists(path) and time.time() < deadline:
-        time.sleep(0.1)
-    assert os.path.exists(path), "the server did not start"
+    wait_for_socket(path)
     starter.kill()
     starter.wait()
     assert gone(server_pid, seconds=10)
