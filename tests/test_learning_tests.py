@@ -4,8 +4,10 @@ A learning test (``@pytest.mark.learning``) trains for a short, fixed-seed budge
 rose. Such a test is only worth its CI time if that budget is too small for luck: here each one runs again
 with every parameter update switched off (no backward pass, ``Optimizer.step`` of Adam and of the off-policy
 ``FusedAdam`` does nothing, and TRPO's policy step, which sets the parameters itself, leaves them as they
-were), and it must
-fail with an ``AssertionError``. A learning test that passed anyway would prove nothing about learning.
+were; the off-policy algorithms' schedules, ``off_policy.updates_due`` and DQN's ``gradient_steps_due``, call
+for no update at all, so that their disabled runs do not spend most of their time computing losses whose
+gradients nobody applies), and it must fail with an ``AssertionError``. A learning test that passed anyway
+would prove nothing about learning.
 """
 from __future__ import annotations
 
@@ -17,6 +19,7 @@ import pytest
 import torch
 
 from spinup_lite.algos import off_policy
+from spinup_lite.algos.dqn import dqn as dqn_module
 from spinup_lite.algos.trpo import trpo as trpo_module
 
 # Every learning test of the suite, as (module, function, parameters). A new one must be listed here (the
@@ -48,6 +51,9 @@ def updates_disabled(monkeypatch):
     monkeypatch.setattr(torch.optim.Adam, "step", no_update)
     monkeypatch.setattr(off_policy.FusedAdam, "step", no_update)
     monkeypatch.setattr(trpo_module, "set_flat_params", lambda params, flat: None)
+    # The off-policy schedules call for no update (the patches above would make any update a no-op anyway).
+    monkeypatch.setattr(off_policy, "updates_due", lambda episode_over, pending, update_every: 0)
+    monkeypatch.setattr(dqn_module, "gradient_steps_due", lambda t, learning_starts, train_every, steps: 0)
 
 
 def load(module_name, function_name, parameters):

@@ -132,6 +132,12 @@ def test_linear_epsilon_schedule():
     assert dqn.linear_epsilon(0, 1.0, 0.1, 0) == 0.1
 
 
+def test_gradient_steps_due_every_train_every_steps_after_learning_starts():
+    due = [dqn.gradient_steps_due(t, learning_starts=4, train_every=2, gradient_steps=3) for t in range(1, 11)]
+    assert due == [0, 0, 0, 0, 0, 3, 0, 3, 0, 3]   # t = 1..10: none up to t = 4, then at every even t
+    assert [dqn.gradient_steps_due(t, 0, 1, 1) for t in (1, 2, 3)] == [1, 1, 1]
+
+
 # ----------------------------------------------------------------------------------------------------------
 # n-step transitions: R = r_t + g r_{t+1} + ... (m terms), s' = s_{t+m}, discount = g^m, d = terminated.
 # ----------------------------------------------------------------------------------------------------------

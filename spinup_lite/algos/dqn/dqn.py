@@ -152,6 +152,13 @@ def linear_epsilon(t, eps_start, eps_end, eps_decay_steps):
     return eps_start + (eps_end - eps_start) * t / eps_decay_steps
 
 
+def gradient_steps_due(t, learning_starts, train_every, gradient_steps):
+    """How many gradient steps to take right after environment step ``t`` (counted from 1): ``gradient_steps``
+    every ``train_every`` steps once ``t`` is past ``learning_starts``, else 0. The one place that decides
+    DQN's update schedule (as :func:`spinup_lite.algos.off_policy.updates_due` is for DDPG, TD3 and SAC)."""
+    return gradient_steps if t > learning_starts and t % train_every == 0 else 0
+
+
 def compute_targets(q_targ, data, gamma, double=False, q_net=None):
     """The regression targets ``y`` [B] of DQN (or Double DQN), without gradients.
 
@@ -334,9 +341,10 @@ def dqn(env_fn, q_network=core.MLPQFunction, ac_kwargs=dict(), seed=0, steps_per
                 obs = None
 
             # Every train_every steps after learning_starts: gradient steps on random minibatches.
-            if t > learning_starts and t % train_every == 0:
+            num_due = gradient_steps_due(t, learning_starts, train_every, gradient_steps)
+            if num_due:
                 with off_policy.denormals_flushed_to_zero():   # faster updates, see its docstring
-                    for _ in range(gradient_steps):
+                    for _ in range(num_due):
                         update(replay_buffer.sample_batch(batch_size))
 
             # Every target_update_every steps: the target network becomes a copy of the Q-network.
