@@ -359,20 +359,30 @@ def test_a_user_error_inside_the_run_is_one_line_and_exit_2(fakes, tmp_path, cap
 
 
 # ----------------------------------------------------------------------------------------------------------
-# The real command line in a subprocess: each error is one line on stderr, exit code 2, no traceback
+# The command line's errors: each one is one line on stderr, exit code 2, no traceback. The first case runs
+# the real command in a subprocess (the process boundary: `python -m spinup_lite.run`'s exit code and stderr,
+# as are test_cli_refuses_code_in_values_without_running_it and
+# test_the_real_command_line_refuses_sac_on_cartpole_in_one_line below); the others call the same main() in
+# this process, with the fake algorithms, where an uncaught exception would fail the test just as a traceback
+# on the subprocess's stderr would, without starting an interpreter that imports torch for each.
 # ----------------------------------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("args, words, fake_algorithms", [
-    (["ppp", "--env", "CartPole-v1"], ["unknown algorithm 'ppp'", "did you mean ppo?", "vpg", "sac"], False),
-    (["ppo", "--env", "CartPole-v1", "--clip", "0.1"], ["--clip", "did you mean --clip_ratio?", "--help"], True),
-    (["ppo", "--env", "CartPol-v1"], ["unknown environment 'CartPol-v1'", "CartPole-v1", "MuJoCo"], True),
-    (["ppo", "--env", "CartPole-v1", "--epochs", "ten"], ["--epochs expects a whole number", "'ten'"], True),
-    (["ddpg", "--env", "Pendulum-v1", "--cpu", "4"], ["ddpg runs in a single process", "vpg, trpo, ppo"], True),
-    (["ppo", "--env", "CartPole-v1", "--epochs"], ["--epochs was given no value"], True),
-    (["ppo", "--epochs", "3"], ["--env ENV_ID"], True),
+@pytest.mark.parametrize("args, words, in_a_subprocess", [
+    (["ppp", "--env", "CartPole-v1"], ["unknown algorithm 'ppp'", "did you mean ppo?", "vpg", "sac"], True),
+    (["ppo", "--env", "CartPole-v1", "--clip", "0.1"], ["--clip", "did you mean --clip_ratio?", "--help"], False),
+    (["ppo", "--env", "CartPol-v1"], ["unknown environment 'CartPol-v1'", "CartPole-v1", "MuJoCo"], False),
+    (["ppo", "--env", "CartPole-v1", "--epochs", "ten"], ["--epochs expects a whole number", "'ten'"], False),
+    (["ddpg", "--env", "Pendulum-v1", "--cpu", "4"], ["ddpg runs in a single process", "vpg, trpo, ppo"], False),
+    (["ppo", "--env", "CartPole-v1", "--epochs"], ["--epochs was given no value"], False),
+    (["ppo", "--epochs", "3"], ["--env ENV_ID"], False),
 ])
-def test_cli_errors_are_one_line(args, words, fake_algorithms):
-    code, out, err = run_cli(args, fake_algorithms)
+def test_cli_errors_are_one_line(args, words, in_a_subprocess, request, capsys):
+    if in_a_subprocess:
+        code, out, err = run_cli(args, fake_algorithms=False)
+    else:
+        request.getfixturevalue("fakes")
+        code = run.main(args)
+        out, err = capsys.readouterr()
     assert code == 2, (out, err)
     assert "Traceback" not in err
     lines = err.strip().splitlines()

@@ -66,30 +66,41 @@ def printed(notebook) -> str:
                    for output in cell.outputs)
 
 
-def test_each_language_runs_once_in_its_folder_and_the_build_finds_its_own_outputs(tmp_path):
-    make_course(tmp_path)
-    result = run_notebooks(tmp_path)
+PROSE_PAGE = read_myst_markdown_notebook(page("en", "x = 1").split("```{code-cell}")[0] + "Only prose and $x^2$.\n")
+
+
+@pytest.fixture(scope="module")
+def executed_course(tmp_path_factory):
+    """One run of the notebook phase on a small course, for the three tests below that only read what it left:
+    the chapter in both languages (its first cell also sleeps 1.5 s, for the summary's timing) and an en page
+    with no code. Returns ``(course root, CompletedProcess)``."""
+    root = tmp_path_factory.mktemp("course")
+    make_course(root, code=CODE + "\nimport time\ntime.sleep(1.5)")
+    nbformat.write(PROSE_PAGE, root / "notebooks" / "en" / "prose.ipynb")
+    return root, run_notebooks(root)
+
+
+def test_each_language_runs_once_in_its_folder_and_the_build_finds_its_own_outputs(executed_course):
+    root, result = executed_course
     assert result.returncode == 0, result.stdout + result.stderr
     assert "4 passed" in result.stdout, result.stdout   # two cells in each of two notebooks
-    cache = get_cache(str(tmp_path / "_build" / ".jupyter_cache"))
-    assert len(cache.list_cache_records()) == 2
+    assert (root / "runs.txt").read_text().split() == ["en", "zh"]
+    cache = get_cache(str(root / "_build" / ".jupyter_cache"))
+    assert len(cache.list_cache_records()) == 3   # the two twins, and the page without code
     # What myst-nb does for a page in cache mode: read the Markdown, match it, merge the cached outputs.
     for language in ("en", "zh"):
-        source = read_myst_markdown_notebook((tmp_path / "book" / language / "page.md").read_text())
+        source = read_myst_markdown_notebook((root / "book" / language / "page.md").read_text())
         _, merged = cache.merge_match_into_notebook(source)
         assert printed(merged) == f"ran in {language}\nsecond cell\n"
         assert [cell.execution_count for cell in merged.cells if cell.cell_type == "code"] == [1, 2]
     assert "2 notebook(s) executed" in result.stdout
 
 
-def test_a_page_without_code_is_cached_as_it_is_so_the_build_executes_nothing(tmp_path):
-    make_course(tmp_path)
-    prose = read_myst_markdown_notebook(page("en", "x = 1").split("```{code-cell}")[0] + "Only prose and $x^2$.\n")
-    nbformat.write(prose, tmp_path / "notebooks" / "en" / "prose.ipynb")
-    assert run_notebooks(tmp_path).returncode == 0
-    cache = get_cache(str(tmp_path / "_build" / ".jupyter_cache"))
-    assert len(cache.list_cache_records()) == 3
-    cache.match_cache_notebook(prose)   # the build's lookup finds it: raises KeyError otherwise
+def test_a_page_without_code_is_cached_as_it_is_so_the_build_executes_nothing(executed_course):
+    root, result = executed_course
+    assert result.returncode == 0, result.stdout + result.stderr
+    cache = get_cache(str(root / "_build" / ".jupyter_cache"))
+    cache.match_cache_notebook(PROSE_PAGE)   # the build's lookup finds it: raises KeyError otherwise
 
 
 def test_a_second_run_with_unchanged_code_executes_nothing_and_changed_code_runs_again(tmp_path):
@@ -147,9 +158,8 @@ def test_an_interact_cell_keeps_its_figure_in_the_cell_outputs(tmp_path):
     assert "image/png" in kinds and "application/vnd.jupyter.widget-view+json" in kinds, kinds
 
 
-def test_the_summary_lists_each_notebook_with_its_slowest_cell(tmp_path):
-    make_course(tmp_path, code="import time\ntime.sleep(1.5)")
-    result = run_notebooks(tmp_path)
+def test_the_summary_lists_each_notebook_with_its_slowest_cell(executed_course):
+    _, result = executed_course
     assert result.returncode == 0, result.stdout + result.stderr
     lines = [line for line in result.stdout.splitlines() if "page.ipynb  (slowest: Cell 0" in line]
     assert len(lines) == 2, result.stdout
