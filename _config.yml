@@ -100,6 +100,9 @@ sphinx:
     # {offline-files}: the landing page links the PDF and EPUB files that `make pdf epub` has built (copied
     # into the site's downloads/), and names that command for those not built.
     offline_files: book/_ext
+    # The build runs Sphinx on two cores (scripts/book/jupyter_book_jobs.py): declares safe the two extensions
+    # Jupyter Book loads that say nothing about parallel reading (Sphinx would read serially, and warn).
+    parallel_reading: book/_ext
   config:
     # {footcite} makes footnote references that myst-parser does not see defined in the Markdown; it would
     # warn on every citation (undefined keys are still reported, by sphinxcontrib-bibtex). Without the

@@ -11,6 +11,7 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 
 source scripts/book/prepare.sh
-jupyter-book build . -W -n --keep-going
+# jupyter-book build, with Sphinx in $BOOK_BUILD_JOBS processes (default 2; 1 is plain jupyter-book).
+python scripts/book/jupyter_book_jobs.py build . -W -n --keep-going
 echo
 echo "The book is in _build/html/; open _build/html/index.html (it forwards to book/index.html)."
