@@ -41,9 +41,9 @@ def run(argv):
         return 0
     except SystemExit as stop:
         return stop.code if isinstance(stop.code, int) else (0 if stop.code is None else 1)
-    except Exception as error:   # jupyter-book's own message box was printed above it
-        print("jupyter_book_jobs.py: %s" % (str(error).strip().splitlines() or [type(error).__name__])[-1],
-              file=sys.stderr)
+    except Exception as error:   # jupyter-book raises after printing Sphinx's report of the cause
+        print("jupyter_book_jobs.py: the build failed (%s; the cause is above); with %s=1 Sphinx builds in one "
+              "process" % (type(error).__name__, JOBS_ENV), file=sys.stderr)
         return 1
     finally:
         for child in multiprocessing.active_children():

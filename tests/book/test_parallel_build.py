@@ -93,3 +93,30 @@ def test_jobs_come_from_the_environment(value, jobs):
 def test_a_bad_number_of_jobs_is_a_one_line_error(value):
     with pytest.raises(SystemExit, match="BOOK_BUILD_JOBS must be a whole number of processes, 1 or more"):
         jupyter_book_jobs.jobs_from_environment({"BOOK_BUILD_JOBS": value})
+
+
+def _sleep_forever():
+    import time
+
+    while True:
+        time.sleep(1)
+
+
+def test_a_failed_build_ends_its_reader_processes_and_says_so_in_one_line(monkeypatch, capsys):
+    """What a failed parallel read can leave: a child process the interpreter would wait for at exit."""
+    import multiprocessing
+
+    children = []
+
+    def failing_build(argv, standalone_mode):
+        child = multiprocessing.get_context("fork").Process(target=_sleep_forever)
+        child.start()
+        children.append(child)
+        raise RuntimeError("There was an error in building your book.")
+
+    monkeypatch.setattr(jupyter_book_jobs, "main", failing_build)
+    assert jupyter_book_jobs.run(["build", "."]) == 1
+    children[0].join(timeout=10)
+    assert not children[0].is_alive()
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "the build failed (RuntimeError" in err and "BOOK_BUILD_JOBS=1" in err, err
