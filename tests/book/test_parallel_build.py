@@ -115,6 +115,8 @@ def test_a_failed_build_ends_its_reader_processes_and_says_so_in_one_line(monkey
         raise RuntimeError("There was an error in building your book.")
 
     monkeypatch.setattr(jupyter_book_jobs, "main", failing_build)
+    sphinx_module = jupyter_book_jobs.jupyter_book.sphinx   # run() sets jobs on it: undone after the test
+    monkeypatch.setattr(sphinx_module, "build_sphinx", sphinx_module.build_sphinx)
     assert jupyter_book_jobs.run(["build", "."]) == 1
     children[0].join(timeout=10)
     assert not children[0].is_alive()
