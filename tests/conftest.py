@@ -1,5 +1,6 @@
 """Test-wide settings: quiet, single-threaded torch so that tests do not fight over the two CI cores, and the
 slowest modules first (see :func:`slowest_modules_first`)."""
+import importlib.util
 import os
 from pathlib import Path
 
@@ -12,6 +13,12 @@ torch.set_num_threads(1)
 # Seconds per test module in a quiet run, slowest first: ``python scripts/record_durations.py LOG >
 # tests/durations.txt``, where LOG is the output of ``pytest tests --durations=0`` (scripts/test.sh's command).
 DURATIONS_FILE = Path(__file__).with_name("durations.txt")
+# The reader of that file lives beside the script that writes it (a script, so imported from its path).
+_spec = importlib.util.spec_from_file_location("record_durations",
+                                               Path(__file__).resolve().parents[1] / "scripts" / "record_durations.py")
+record_durations = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(record_durations)
+read_module_seconds = record_durations.read_seconds   # {module path: seconds}; {} without the file
 
 
 @pytest.fixture(autouse=True)
@@ -21,23 +28,6 @@ def _no_launch_wait(monkeypatch):
 
     monkeypatch.setattr(user_config, "WAIT_BEFORE_LAUNCH", 0)
     monkeypatch.setenv("SPINUP_LITE_WAIT", "0")
-
-
-def read_module_seconds(path):
-    """``{module path: seconds}`` from lines ``SECONDS MODULE`` (``#`` starts a comment); {} without the file."""
-    seconds = {}
-    if not Path(path).is_file():
-        return seconds
-    for number, line in enumerate(Path(path).read_text(encoding="utf-8").splitlines(), 1):
-        line = line.split("#", 1)[0].strip()
-        if not line:
-            continue
-        try:
-            value, module = line.split()
-            seconds[module] = float(value)
-        except ValueError:
-            raise ValueError("%s line %d: expected 'SECONDS MODULE', got %r" % (Path(path).name, number, line))
-    return seconds
 
 
 def slowest_modules_first(nodeids, module_seconds):

@@ -35,13 +35,7 @@ def test_the_recorded_seconds_name_modules_of_this_suite(tmp_path):
 
 
 def test_the_script_sums_setup_call_and_teardown_per_module():
-    import importlib.util
-    import pathlib
-
-    path = pathlib.Path(__file__).resolve().parent.parent / "scripts" / "record_durations.py"
-    spec = importlib.util.spec_from_file_location("record_durations", path)
-    script = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(script)
+    script = _record_durations_script()
     log = ["============ slowest durations ============",
            "38.30s call     tests/book/test_exports.py::test_pdf_and_epubs_of_a_small_book",
            "1.50s setup    tests/book/test_exports.py::test_pdf_and_epubs_of_a_small_book",
@@ -50,3 +44,48 @@ def test_the_script_sums_setup_call_and_teardown_per_module():
            "(12 durations < 0.005s hidden.)"]
     assert script.module_seconds(log) == pytest.approx({"tests/book/test_exports.py": 39.8,
                                                         "tests/algos/test_dqn.py": 2.35})
+
+
+def _record_durations_script():
+    import importlib.util
+    import pathlib
+
+    path = pathlib.Path(__file__).resolve().parent.parent / "scripts" / "record_durations.py"
+    spec = importlib.util.spec_from_file_location("record_durations", path)
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    return script
+
+
+def test_the_notebook_phase_starts_the_exercises_then_english_pages_then_chinese_ones_slowest_first():
+    import sys
+
+    sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parent.parent / "scripts" / "book"))
+    from nbval_cache import start_order
+
+    items = {"exercises": (False, "", 0.0, False), "en/short": (True, "en", 5.0, False),
+             "en/long": (True, "en", 70.0, False), "en/new": (True, "en", 0.0, False),
+             "en/new_trains": (True, "en", 0.0, True), "zh/long": (True, "zh", 60.0, False),
+             "zh/short": (True, "zh", 2.0, True)}
+    assert sorted(items, key=lambda name: start_order(*items[name])) == [
+        "exercises", "en/long", "en/short", "en/new_trains", "en/new", "zh/long", "zh/short"]
+
+
+def test_the_recorded_notebook_seconds_name_notebooks_of_this_course():
+    import pathlib
+
+    root = pathlib.Path(__file__).resolve().parent.parent
+    seconds = _record_durations_script().read_seconds(root / "scripts" / "book" / "notebook_durations.txt")
+    assert len(seconds) > 40, "regenerate it: python scripts/record_durations.py --notebooks LOG > ..."
+    missing = [notebook for notebook in seconds if not (root / notebook).is_file()]
+    assert not missing, missing   # a renamed or removed page keeps no stale line
+
+
+def test_the_script_reads_the_notebook_phase_summary():
+    log = ["================================== notebooks ===================================",
+           "  73.6 s  notebooks/en/rl_intro3.ipynb  (slowest: Cell 5, 50.2 s)",
+           "   0.9 s  notebooks/zh/algorithms.ipynb  (slowest: Cell 0, 0.3 s)",
+           " 782.8 s  in all, 56 notebook(s) executed",
+           "40.41s call     exercises/test_exercises.py::test_reference_solution_gets_full_marks[1.2]"]
+    assert _record_durations_script().notebook_seconds(log) == {"notebooks/en/rl_intro3.ipynb": 73.6,
+                                                                 "notebooks/zh/algorithms.ipynb": 0.9}

@@ -27,10 +27,10 @@ pytest's report as ``notebooks/en/ppo.ipynb::Cell 7`` with its traceback. This p
    before, 441 s after, on the 2-core machine).
 
 With pytest-xdist, ``--dist loadfile`` keeps each notebook's cells on one worker, in order (and
-``--no-loadscope-reorder`` keeps the order this plugin sets): other test files first (the exercises, graded
-while the other worker starts on the pages), then English notebooks before Chinese ones and pages that train
-before the rest, so that a training run (``spinup_lite.book.train_once``) is made by the English page while
-its twin waits for it least.
+``--no-loadscope-reorder`` keeps the order this plugin sets, :func:`start_order`): other test files first (the
+exercises, graded while the other worker starts on the pages), then English notebooks before Chinese ones, so
+that a training run (``spinup_lite.book.train_once``) is made by the English page while its twin waits for it
+least, and in each language the slowest pages first (notebook_durations.txt), so that the workers end together.
 """
 
 from __future__ import annotations
@@ -308,6 +308,35 @@ def trains(path: str) -> bool:
     return "train_once(" in Path(path).read_text(encoding="utf-8")
 
 
+# Seconds per notebook in a quiet fresh-clone run (scripts/record_durations.py --notebooks LOG > this file).
+NOTEBOOK_DURATIONS_FILE = Path(__file__).with_name("notebook_durations.txt")
+
+
+@lru_cache(maxsize=None)
+def recorded_seconds() -> dict:
+    """``{notebook path relative to the repository: seconds}`` from NOTEBOOK_DURATIONS_FILE ({} without it)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("record_durations",
+                                                  Path(__file__).resolve().parents[1] / "record_durations.py")
+    record_durations = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(record_durations)
+    return record_durations.read_seconds(NOTEBOOK_DURATIONS_FILE)
+
+
+def start_order(is_notebook: bool, language: str, seconds: float, makes_a_training_run: bool) -> tuple:
+    """The sort key of one test item in the notebook phase (smaller starts earlier).
+
+    Other tests (the exercises) first, so that one worker grades them while the other starts on the pages; then
+    the English pages before the Chinese ones (an English page makes the training run its twin replays); within
+    each language the slowest page first (``seconds`` recorded, 0 for a page not in the file), so that the last
+    pages to start are short ones and the two workers end together, instead of one running the longest page
+    alone at the end; among pages of equal record, those that train first."""
+    if not is_notebook:
+        return (0, False, 0.0, False)
+    return (1, language != "en", -seconds, not makes_a_training_run)
+
+
 def pytest_collection_modifyitems(session, config, items):
     if not active(config):
         return
@@ -319,14 +348,15 @@ def pytest_collection_modifyitems(session, config, items):
         config.hook.pytest_deselected(items=skipped_cached)
         config._nbval_deselected_notebooks = len({notebook_of(item) for item in skipped_cached})
 
-    # Order: other tests (the exercises) first, so that one worker grades them while the other starts on the
-    # pages; then English before Chinese, pages that train first. Each notebook's cells stay together and in
-    # order (the sort is stable).
+    # Each notebook's cells stay together and in order: they share one key, and the sort is stable.
+    root = Path(config.rootpath).resolve()
+
     def rank(item):
         if not is_cell(item):
-            return (0, False, False)
+            return start_order(False, "", 0.0, False)
         path = Path(notebook_of(item))
-        return (1, path.parent.name != "en", not trains(str(path)))
+        relative = path.relative_to(root).as_posix() if path.is_relative_to(root) else str(path)
+        return start_order(True, path.parent.name, recorded_seconds().get(relative, 0.0), trains(str(path)))
 
     keep.sort(key=rank)
     items[:] = keep
