@@ -13,7 +13,7 @@ import time
 import pytest
 
 from spinup_lite import ppo
-from spinup_lite.utils import run_utils
+from spinup_lite.utils import grid_backends, run_utils
 from spinup_lite.utils.errors import UserError
 from spinup_lite.utils.run_utils import ExperimentFailed, ExperimentGrid, run_state
 
@@ -218,7 +218,37 @@ def test_ray_backend_without_ray_is_a_one_line_error(tmp_path, monkeypatch):
     assert not (tmp_path / "noray").exists()
 
 
+class _FakeRay:
+    """Stands in for the ray module: records ``init`` calls."""
+
+    def __init__(self, initialized):
+        self.initialized, self.init_calls = initialized, []
+
+    def is_initialized(self):
+        return self.initialized
+
+    def init(self, **kwargs):
+        self.init_calls.append(kwargs)
+        self.initialized = True
+
+
+@pytest.mark.parametrize("initialized, address, init_calls, started_here", [
+    (False, None, [dict(include_dashboard=False)], True),   # no instance yet: one on this machine, stopped after
+    (False, "HOST:6379", [dict(address="HOST:6379")], True),  # join the cluster (tests/bench/test_ray_cluster.py)
+    (True, None, [], False),                                  # the caller's instance: used, and left running
+])
+def test_the_grid_starts_or_joins_ray_only_when_no_instance_is_up(monkeypatch, initialized, address, init_calls,
+                                                                   started_here):
+    """Without Ray's start-up cost; the real Ray runs below use an instance the test started (the grid must then
+    leave it up), and test_ray_cluster.py a cluster the grid joins and leaves."""
+    fake = _FakeRay(initialized)
+    monkeypatch.setitem(sys.modules, "ray", fake)
+    assert grid_backends._connect_ray(address) == (fake, started_here)
+    assert fake.init_calls == init_calls
+
+
 def test_ray_backend_on_a_local_instance(tmp_path, capfd):
+    """Scheduling on a real Ray instance (two CPUs), and DQN trained through it (its runs in Ray's workers)."""
     ray = pytest.importorskip("ray", reason="ray is an optional extra (pip install \"spinup_lite[ray]\"); "
                                             "without it the Ray backend cannot be tested")
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
@@ -231,6 +261,7 @@ def test_ray_backend_on_a_local_instance(tmp_path, capfd):
         wide = ExperimentGrid("ray2")
         wide.add("seed", [0, 1])
         wide.run(_timing_thunk(seconds=2.0), num_cpu=2, data_dir=str(tmp_path), backend="ray")
+        _check_dqn_grid(tmp_path, "ray", dict(backend="ray"))
     finally:
         ray.shutdown()
     first, second = (_read_record(str(tmp_path / "ray2" / ("ray2_s%d" % seed))) for seed in (0, 1))
@@ -243,19 +274,17 @@ def test_ray_backend_on_a_local_instance(tmp_path, capfd):
         assert record["torch_threads"] == 1
     # Two CPUs and one CPU per task: both ran at once.
     assert first["start"] < second["end"] and second["start"] < first["end"]
-    assert capfd.readouterr().out.count("finished in") == 4
+    assert capfd.readouterr().out.count("finished in") == 6   # the four timed runs and the two DQN runs
 
 
 # ----------------------------------------------------------------------------------------------------------
 # DQN through both parallel backends
 # ----------------------------------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("backend", ["local", "ray"])
-def test_dqn_grid_runs_in_worker_processes_and_on_ray(tmp_path, backend):
+def _check_dqn_grid(tmp_path, backend, options):
+    """Train two tiny DQN runs through ``grid.run(..., **options)`` and check what each one wrote."""
     from spinup_lite import dqn
 
-    if backend == "ray":
-        pytest.importorskip("ray", reason="ray is an optional extra (pip install \"spinup_lite[ray]\")")
     grid = ExperimentGrid("dqn" + backend)
     grid.add("env_name", "CartPole-v1")
     grid.add("seed", [0, 1])
@@ -264,7 +293,6 @@ def test_dqn_grid_runs_in_worker_processes_and_on_ray(tmp_path, backend):
     grid.add("learning_starts", 40)
     grid.add("num_test_episodes", 1)
     grid.add("ac_kwargs:hidden_sizes", (8,))
-    options = dict(num_workers=2) if backend == "local" else dict(backend="ray")
     outcomes = grid.run(dqn, data_dir=str(tmp_path), **options)
     run_dirs = [str(tmp_path / ("dqn" + backend) / ("dqn%s_s%d" % (backend, seed))) for seed in (0, 1)]
     assert sorted(outcomes["finished"]) == run_dirs
@@ -273,3 +301,7 @@ def test_dqn_grid_runs_in_worker_processes_and_on_ray(tmp_path, backend):
             header, row = [line.rstrip("\n").split("\t") for line in f]
         assert row[header.index("TotalEnvInteracts")] == "120" and row[header.index("LossQ")] != "nan"
         assert run_state(run_dir, 1)[0] == "done"
+
+
+def test_dqn_grid_runs_in_worker_processes(tmp_path):
+    _check_dqn_grid(tmp_path, "local", dict(num_workers=2))
