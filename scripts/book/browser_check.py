@@ -246,11 +246,11 @@ return {
   notebookLink: (document.querySelector('a[href$=".ipynb"]') || {}).href || null,
   twinLink: (document.querySelector('.twin-language-link a') || {}).href || null,
   algorithmBoxes: document.querySelectorAll('article div.proof.algorithm').length,
-  gifs: outputImages.filter(img => /\.gif$/i.test(img.src) || img.src.startsWith('data:image/gif')).length,
+  gifs: outputImages.filter(img => /\\.gif$/i.test(img.src) || img.src.startsWith('data:image/gif')).length,
   // Sidebar links a reader can see, by the language folder they lead to (hidden ones have no offsetParent).
   sidebarLanguages: Array.from(document.querySelectorAll('.bd-sidebar-primary a[href]'))
                       .filter(a => a.offsetParent !== null)
-                      .map(a => (/\/book\/(en|zh)\//.exec(a.href) || [null, 'shared'])[1]),
+                      .map(a => (/\\/book\\/(en|zh)\\//.exec(a.href) || [null, 'shared'])[1]),
   foreignRequests: performance.getEntriesByType('resource').map(e => e.name)
                      .filter(name => !name.startsWith(ownOrigin) && !name.startsWith('data:')),
 };
