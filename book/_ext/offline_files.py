@@ -102,9 +102,18 @@ def copy_files(app, exception) -> None:
             shutil.copy2(export_folder(app) / name, target / name)
 
 
+def merge_from_reader(app, env, docnames, other) -> None:
+    """``env-merge-info``: what a parallel reader process saw (the build reads on two cores: without this the
+    main process would not know the files the landing page links, and would copy none of them)."""
+    env.offline_files_docs = getattr(env, "offline_files_docs", set()) | getattr(other, "offline_files_docs", set())
+    if hasattr(other, "offline_files_built"):
+        env.offline_files_built = other.offline_files_built
+
+
 def setup(app):
     app.add_config_value("offline_files_folder", "_build/export", "env")
     app.add_directive("offline-files", OfflineFiles)
     app.connect("env-get-outdated", outdated)
+    app.connect("env-merge-info", merge_from_reader)
     app.connect("build-finished", copy_files)
     return {"parallel_read_safe": True, "parallel_write_safe": True}
