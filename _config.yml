@@ -103,6 +103,9 @@ sphinx:
     # The build runs Sphinx on two cores (scripts/book/jupyter_book_jobs.py): declares safe the two extensions
     # Jupyter Book loads that say nothing about parallel reading (Sphinx would read serially, and warn).
     parallel_reading: book/_ext
+    # pybtex's plugin lookups, made for every citation, answered once per build (each read every package's
+    # metadata again).
+    bibtex_plugins: book/_ext
   config:
     # {footcite} makes footnote references that myst-parser does not see defined in the Markdown; it would
     # warn on every citation (undefined keys are still reported, by sphinxcontrib-bibtex). Without the

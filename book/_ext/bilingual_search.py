@@ -58,10 +58,17 @@ class SearchBilingual(SearchChinese):
     language_name = "English and Chinese"
     js_splitter_code = JS_SPLITTER
 
+    def init(self, options) -> None:
+        super().init(options)
+        # The Latin words seen so far, which SearchChinese.stem only tests for membership: a set here, where
+        # Sphinx keeps a list (one shared by every instance) that grows by every word of every page, and
+        # testing each word against it took half a minute of the book build's single-process indexing.
+        self.latin_terms = set()
+
     def split(self, input: str) -> list[str]:
         chinese = [pair for run in HAN.findall(input) for pair in han_pairs(run)]
         latin = LATIN.findall(input)
-        self.latin_terms.extend(latin)
+        self.latin_terms.update(latin)
         return chinese + latin
 
     def word_filter(self, stemmed_word: str) -> bool:

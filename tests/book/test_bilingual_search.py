@@ -29,6 +29,19 @@ def test_chinese_runs_become_overlapping_pairs():
                                                          "the", "policy"]
 
 
+def test_short_stems_of_seen_latin_words_are_kept_whole_and_each_index_keeps_its_own_words():
+    """SearchChinese's rule for Latin words (an acronym whose stem would be under 3 letters stays whole), with
+    the words seen kept in a set of this index's own, not in the list Sphinx shares between all of them."""
+    search, other = bilingual_search.SearchBilingual({}), bilingual_search.SearchBilingual({})
+    search.split("RNNs ONS policies")
+    assert isinstance(search.latin_terms, set) and search.latin_terms == {"RNNs", "ONS", "policies"}
+    assert other.latin_terms == set()
+    assert search.stem("ONS") == "ons"          # seen, and its stem "on" would be too short: kept whole
+    assert search.stem("policies") == "polici"  # stemmed as in English
+    assert other.stem("ONS") == "on"            # not seen by this index: stemmed
+    assert search.stem("策略") == "策略"
+
+
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
     root = tmp_path_factory.mktemp("search")
