@@ -37,7 +37,8 @@ def run(argv):
     # The command looks build_sphinx up in jupyter_book.sphinx when it runs, so the default set here is used.
     jupyter_book.sphinx.build_sphinx = functools.partial(jupyter_book.sphinx.build_sphinx, jobs=jobs)
     try:
-        main(argv, standalone_mode=False)
+        # Click's own mode: a usage error prints its message and exits 2, success exits 0 (both SystemExit).
+        main(argv)
         return 0
     except SystemExit as stop:
         return stop.code if isinstance(stop.code, int) else (0 if stop.code is None else 1)

@@ -108,7 +108,7 @@ def test_a_failed_build_ends_its_reader_processes_and_says_so_in_one_line(monkey
 
     children = []
 
-    def failing_build(argv, standalone_mode):
+    def failing_build(argv):
         child = multiprocessing.get_context("fork").Process(target=_sleep_forever)
         child.start()
         children.append(child)
@@ -122,3 +122,11 @@ def test_a_failed_build_ends_its_reader_processes_and_says_so_in_one_line(monkey
     assert not children[0].is_alive()
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "the build failed (RuntimeError" in err and "BOOK_BUILD_JOBS=1" in err, err
+
+
+def test_a_usage_error_keeps_the_command_lines_own_message(monkeypatch, capsys):
+    sphinx_module = jupyter_book_jobs.jupyter_book.sphinx   # run() sets jobs on it: undone after the test
+    monkeypatch.setattr(sphinx_module, "build_sphinx", sphinx_module.build_sphinx)
+    assert jupyter_book_jobs.run(["build", "--no-such-option"]) == 2
+    err = capsys.readouterr().err
+    assert "No such option '--no-such-option'" in err and "the build failed" not in err, err
