@@ -2,7 +2,7 @@
 together and in their own order, so that two xdist workers end at about the same time."""
 import pytest
 
-from tests.conftest import read_module_seconds, slowest_modules_first
+from tests.conftest import read_module_seconds, record_durations, slowest_modules_first
 
 
 def test_slowest_modules_first_keeps_each_module_together_and_in_order():
@@ -35,33 +35,18 @@ def test_the_recorded_seconds_name_modules_of_this_suite(tmp_path):
 
 
 def test_the_script_sums_setup_call_and_teardown_per_module():
-    script = _record_durations_script()
     log = ["============ slowest durations ============",
            "38.30s call     tests/book/test_exports.py::test_pdf_and_epubs_of_a_small_book",
            "1.50s setup    tests/book/test_exports.py::test_pdf_and_epubs_of_a_small_book",
            "2.25s call     tests/algos/test_dqn.py::test_dqn_learns_cartpole[x-y]",
            "0.10s teardown tests/algos/test_dqn.py::test_linear_epsilon_schedule",
            "(12 durations < 0.005s hidden.)"]
-    assert script.module_seconds(log) == pytest.approx({"tests/book/test_exports.py": 39.8,
-                                                        "tests/algos/test_dqn.py": 2.35})
-
-
-def _record_durations_script():
-    import importlib.util
-    import pathlib
-
-    path = pathlib.Path(__file__).resolve().parent.parent / "scripts" / "record_durations.py"
-    spec = importlib.util.spec_from_file_location("record_durations", path)
-    script = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(script)
-    return script
+    assert record_durations.module_seconds(log) == pytest.approx({"tests/book/test_exports.py": 39.8,
+                                                                  "tests/algos/test_dqn.py": 2.35})
 
 
 def test_the_notebook_phase_starts_the_exercises_then_english_pages_then_chinese_ones_slowest_first():
-    import sys
-
-    sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parent.parent / "scripts" / "book"))
-    from nbval_cache import start_order
+    from nbval_cache import start_order   # scripts/book is on sys.path: the repository's conftest.py puts it there
 
     items = {"exercises": (False, "", 0.0, False), "en/short": (True, "en", 5.0, False),
              "en/long": (True, "en", 70.0, False), "en/new": (True, "en", 0.0, False),
@@ -75,7 +60,7 @@ def test_the_recorded_notebook_seconds_name_notebooks_of_this_course():
     import pathlib
 
     root = pathlib.Path(__file__).resolve().parent.parent
-    seconds = _record_durations_script().read_seconds(root / "scripts" / "book" / "notebook_durations.txt")
+    seconds = record_durations.read_seconds(root / "scripts" / "book" / "notebook_durations.txt")
     assert len(seconds) > 40, "regenerate it: python scripts/record_durations.py --notebooks LOG > ..."
     missing = [notebook for notebook in seconds if not (root / notebook).is_file()]
     assert not missing, missing   # a renamed or removed page keeps no stale line
@@ -87,5 +72,5 @@ def test_the_script_reads_the_notebook_phase_summary():
            "   0.9 s  notebooks/zh/algorithms.ipynb  (slowest: Cell 0, 0.3 s)",
            " 782.8 s  in all, 56 notebook(s) executed",
            "40.41s call     exercises/test_exercises.py::test_reference_solution_gets_full_marks[1.2]"]
-    assert _record_durations_script().notebook_seconds(log) == {"notebooks/en/rl_intro3.ipynb": 73.6,
+    assert record_durations.notebook_seconds(log) == {"notebooks/en/rl_intro3.ipynb": 73.6,
                                                                  "notebooks/zh/algorithms.ipynb": 0.9}
