@@ -101,7 +101,8 @@ sphinx:
     # into the site's downloads/), and names that command for those not built.
     offline_files: book/_ext
     # The build runs Sphinx on two cores (scripts/book/jupyter_book_jobs.py): declares safe the two extensions
-    # Jupyter Book loads that say nothing about parallel reading (Sphinx would read serially, and warn).
+    # Jupyter Book loads that say nothing about parallel reading (Sphinx would read serially, and warn), and
+    # gives sphinx_proof's domain the merge Sphinx asks for.
     parallel_reading: book/_ext
     # pybtex's plugin lookups, made for every citation, answered once per build (each read every package's
     # metadata again).

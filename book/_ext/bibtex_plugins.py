@@ -3,7 +3,7 @@
 sphinxcontrib-bibtex asks pybtex for its style plugins for every citation it renders (the course's pages make
 over a thousand such lookups), and pybtex answers each one from ``importlib.metadata.entry_points``, which
 reads the metadata of every installed distribution again: about 20 ms per lookup in the course's virtual
-environment, most of the book build's time spent in citations. The installed distributions do not change
+environment, 1,270 lookups and about a fifth of a one-process build of the course in a profile. The installed distributions do not change
 during a build, so this keeps each (group, name) answer. Plugins registered at run time
 (``pybtex.plugin.register_plugin``) are still looked up first, as before, since pybtex checks them before it
 asks for entry points.
