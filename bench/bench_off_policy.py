@@ -129,10 +129,10 @@ def sb3_step_timer(marks):
     return StepTimer()
 
 
-def run_sb3(algo, steps, warmup, update_every, flush_denormal=False):
+def make_sb3_model(algo, warmup, update_every):
+    """SB3's SAC, TD3 or DDPG on Hopper-v5 with the settings spinup_lite is run with here (see the docstring)."""
     import gymnasium as gym
     import numpy as np
-    import torch
     from stable_baselines3 import DDPG, SAC, TD3
     from stable_baselines3.common.noise import NormalActionNoise
 
@@ -141,15 +141,19 @@ def run_sb3(algo, steps, warmup, update_every, flush_denormal=False):
                   gamma=0.99, train_freq=update_every, gradient_steps=update_every,
                   policy_kwargs=dict(net_arch=list(HIDDEN)), device="cpu", seed=0, verbose=0)
     if algo == "sac":
-        model = SAC("MlpPolicy", env, ent_coef=0.2, **common)
-    else:
-        act_dim = env.action_space.shape[0]
-        noise = NormalActionNoise(np.zeros(act_dim), 0.1 * np.ones(act_dim))
-        if algo == "td3":
-            model = TD3("MlpPolicy", env, action_noise=noise, policy_delay=2, target_policy_noise=0.2,
-                        target_noise_clip=0.5, **common)
-        else:
-            model = DDPG("MlpPolicy", env, action_noise=noise, **common)
+        return SAC("MlpPolicy", env, ent_coef=0.2, **common)
+    act_dim = env.action_space.shape[0]
+    noise = NormalActionNoise(np.zeros(act_dim), 0.1 * np.ones(act_dim))
+    if algo == "td3":
+        return TD3("MlpPolicy", env, action_noise=noise, policy_delay=2, target_policy_noise=0.2,
+                   target_noise_clip=0.5, **common)
+    return DDPG("MlpPolicy", env, action_noise=noise, **common)
+
+
+def run_sb3(algo, steps, warmup, update_every, flush_denormal=False):
+    import torch
+
+    model = make_sb3_model(algo, warmup, update_every)
     if flush_denormal:
         # Optional: give SB3 the same denormal flushing that spinup_lite's train_loop uses (SB3 does not).
         torch.set_flush_denormal(True)
