@@ -203,9 +203,11 @@ def collect_epoch(envs, ac, buf, logger, max_ep_len):
     bootstrapped but not logged, because its partial return would drag the average down.
 
     Each step evaluates the policy once, on the observations of all environments together, and only
-    *samples* actions (``ac.act``). The value estimates and log-probabilities the update needs are
-    computed once per trajectory, as one batch, when it ends: the networks do not change during the epoch,
-    so the numbers are the same, and one batched pass costs far less than a thousand tiny ones.
+    *samples* actions (``ac.act``; with one environment, the default Gaussian policy's numpy sampler,
+    ``ac.rollout_sampler()``, which draws the same actions for less). The value estimates and
+    log-probabilities the update needs are computed once per trajectory, as one batch, when it ends: the
+    networks do not change during the epoch, so the numbers are the same, and one batched pass costs far
+    less than a thousand tiny ones.
 
     An environment whose episode ends is reset at once, in the same step, after its trajectory has been
     finished with its own bootstrap value; the other environments carry on.
@@ -236,6 +238,17 @@ def collect_epoch(envs, ac, buf, logger, max_ep_len):
     obs_of_env = [obs_tensor] if n_envs == 1 else list(obs_tensor)  # environment i's row, as a tensor
     action_shape = (n_envs,) + action_space.shape
     vvals = []
+    # One environment: the default Gaussian policy draws each action with numpy, for about a third of the
+    # cost of PyTorch's ten small operations (the same draw: MLPGaussianActor.numpy_sampler). Made once per
+    # epoch, while the policy stays fixed. Any other actor-critic acts through its act(), and so do float64
+    # observations (the debugging atlas's bug must reach the network as it would).
+    act = ac.act
+    numpy_sampler = None
+    if n_envs == 1 and obs_tensor.dtype == torch.float32 and hasattr(ac, "rollout_sampler"):
+        numpy_sampler = ac.rollout_sampler()
+    if numpy_sampler is not None:
+        def act(obs):
+            return numpy_sampler(obs.numpy())
 
     def end_trajectory(i, terminated, episode_over):
         """Finish environment ``i``'s trajectory; ``obs_array[i]`` holds the state after its last step."""
@@ -259,7 +272,7 @@ def collect_epoch(envs, ac, buf, logger, max_ep_len):
     # floats, for MuJoCo) on every step. float64, as the environments return them; the buffer rounds.
     rewards = np.zeros(n_envs)
     for t in range(buf.steps_per_env):
-        actions = ac.act(obs_tensor)   # one forward pass for all environments
+        actions = act(obs_tensor)   # one forward pass for all environments
         # The policy's Gaussian is unbounded: the buffer keeps the raw action (its log-probability is what
         # the update needs); only the environment sees it clipped to the action bounds.
         # (ndarray.clip rather than np.clip: the same result, with a third of np.clip's call overhead.)

@@ -190,6 +190,74 @@ def test_actor_shapes_and_deterministic_act(action_space, act_shape):
         assert ac.pi.log_std.detach().numpy() == pytest.approx([-0.5, -0.5])
 
 
+BOX_OBS = spaces.Box(-np.inf, np.inf, shape=(5,), dtype=np.float32)
+BOX_ACT = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
+
+
+@pytest.mark.parametrize("activation", [torch.nn.Tanh, torch.nn.ReLU])
+def test_the_numpy_sampler_draws_what_act_draws_from_the_same_random_numbers(activation):
+    torch.manual_seed(0)
+    ac = core.MLPActorCritic(BOX_OBS, BOX_ACT, hidden_sizes=(16, 16), activation=activation)
+    sampler = ac.rollout_sampler()
+    observations = torch.randn(50, 5)
+    torch.manual_seed(1)
+    by_torch = np.stack([ac.act(obs) for obs in observations])
+    state_after_torch = torch.get_rng_state()
+    torch.manual_seed(1)
+    by_numpy = np.stack([sampler(obs.numpy()) for obs in observations])
+    assert by_numpy.dtype == by_torch.dtype == np.float32 and by_numpy.shape == (50, 3)
+    # The same draws (numpy's sums may round their last bit differently) and the same generator state after.
+    np.testing.assert_allclose(by_numpy, by_torch, rtol=1e-5, atol=1e-6)
+    assert torch.equal(torch.get_rng_state(), state_after_torch)
+    # The weights are read through views: an in-place update (what the optimizers do) is seen at once.
+    with torch.no_grad():
+        ac.pi.mu_net.layers[-1].bias.add_(10.0)
+    torch.manual_seed(2)
+    shifted = sampler(observations[0].numpy())
+    torch.manual_seed(2)
+    np.testing.assert_allclose(shifted, ac.act(observations[0]), rtol=1e-5, atol=1e-5)
+
+
+def test_the_rollout_sampler_is_declined_where_it_would_not_compute_act():
+    class OwnAct(core.MLPActorCritic):
+        def act(self, obs, deterministic=False):
+            return super().act(obs, deterministic)
+
+    class OwnSample(core.MLPGaussianActor):
+        def sample(self, obs):
+            return super().sample(obs) * 2
+
+    assert core.MLPActorCritic(BOX_OBS, spaces.Discrete(2)).rollout_sampler() is None   # categorical
+    assert core.MLPActorCritic(BOX_OBS, BOX_ACT, activation=torch.nn.ELU).rollout_sampler() is None
+    assert OwnAct(BOX_OBS, BOX_ACT).rollout_sampler() is None
+    ac = core.MLPActorCritic(BOX_OBS, BOX_ACT)
+    ac.pi = OwnSample(5, 3, (8,), torch.nn.Tanh)
+    assert ac.rollout_sampler() is None
+
+
+def test_a_one_environment_rollout_samples_with_numpy_and_several_environments_with_act():
+    acted_on = []
+
+    def one_rollout(num_envs):
+        envs = [gym.make("Pendulum-v1") for _ in range(num_envs)]
+        for i, env in enumerate(envs):
+            env.reset(seed=i)
+        ac = core.MLPActorCritic(envs[0].observation_space, envs[0].action_space, hidden_sizes=(8,))
+        real_act = ac.act
+        ac.act = lambda obs, deterministic=False: acted_on.append(tuple(obs.shape)) or real_act(obs, deterministic)
+        buf = on_policy.make_buffer(envs[0], 20 * num_envs, 0.99, 0.97, num_envs=num_envs)
+        logger = EpochLogger.__new__(EpochLogger)
+        logger.epoch_dict = {}
+        on_policy.collect_epoch(envs if num_envs > 1 else envs[0], ac, buf, logger, max_ep_len=1000)
+        return buf
+
+    buf = one_rollout(1)
+    assert acted_on == []          # one environment: the numpy sampler, never act()
+    assert np.isfinite(buf.act_buf).all() and np.abs(buf.act_buf).max() > 0
+    one_rollout(2)
+    assert acted_on == [(2, 3)] * 20
+
+
 def test_gaussian_sampling_has_the_policy_std():
     torch.manual_seed(0)
     obs_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
@@ -399,7 +467,10 @@ def test_default_rows_equal_the_code_before_num_envs(name, tmp_path):
     On the machine that made the committed rows they are equal as text, to the last digit. Another CPU or
     build may round a matrix product's last bit differently, so the comparison is: the same columns, the
     same counts (epochs, steps, episode lengths and returns, which are integers here or means of integers)
-    and every float within rtol 1e-5 / atol 1e-6 (LossPi of normalised advantages is ~1e-8 by construction).
+    and every float within rtol 1e-5 / atol 1e-6 (LossPi of normalised advantages is ~1e-8 by construction;
+    a Delta column within 1e-5 of the loss it is a difference of). The one-environment rollout now draws
+    its Gaussian actions with numpy (MLPGaussianActor.numpy_sampler), whose matrix-vector products round
+    differently from PyTorch's: that moves the Pendulum rows by such last bits, and nothing else.
     A change of semantics (another bootstrap, another order of updates, a lost step) moves the values by far
     more than that."""
     sys.path.insert(0, os.path.join(REPO_ROOT, "scripts"))
@@ -412,7 +483,14 @@ def test_default_rows_equal_the_code_before_num_envs(name, tmp_path):
         expected = list(csv.reader(f, delimiter="\t"))
     assert rows[0] == expected[0] and len(rows) == len(expected)
     got, want = np.array(rows[1:], dtype=float), np.array(expected[1:], dtype=float)
-    assert np.allclose(got, want, rtol=1e-5, atol=1e-6), \
+    # DeltaLossV is LossV after the update minus LossV before it: the rounding of two float32 losses of
+    # ~1e5 shows in it at ~1e-5 of LossV (not of the delta), so that is its tolerance.
+    header = expected[0]
+    atol = np.full(len(header), 1e-6)
+    for i, name in enumerate(header):
+        if name.startswith("Delta") and name[len("Delta"):] in header:
+            atol[i] = 1e-5 * np.abs(want[:, header.index(name[len("Delta"):])]).max()
+    assert np.allclose(got, want, rtol=1e-5, atol=atol), \
         f"rows differ from the code before num_envs:\n{rows}\nexpected\n{expected}"
 
 

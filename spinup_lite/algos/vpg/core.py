@@ -15,6 +15,7 @@ Two kinds of actor cover the Gymnasium spaces these algorithms support:
 Shapes used below: ``B`` is the batch size, ``obs_dim`` the length of a (flat) observation, ``act_dim`` the
 length of a continuous action. A discrete action is a single integer, so its batch has shape ``[B]``.
 """
+import numpy as np
 import torch
 import torch.nn as nn
 import torch.nn.functional as F
@@ -156,6 +157,47 @@ class MLPGaussianActor(Actor):
         """The mean action, ``[B, act_dim]`` or ``[act_dim]``."""
         return self.mu_net(obs)
 
+    def numpy_sampler(self):
+        """``sample`` for one observation, computed with numpy: a function ``obs -> action``.
+
+        Why: the rollout of one environment draws one action per step, and for networks this small the
+        PyTorch call of each of ``sample``'s ten operations costs more than its arithmetic; numpy's calls
+        are cheaper, so the whole draw takes about a third of the time (``bench/bench_rollout.py``).
+
+        The same draw: the noise is still ``torch.randn``'s, from PyTorch's generator, so a seeded run
+        samples the same numbers; only the mean may differ in its last bits, because numpy's
+        matrix-vector product adds up in another order. The weights are numpy views of the parameters'
+        memory, read when the sampler runs; the standard deviation is taken once, when it is made. So the
+        sampler stays right only while the parameters do not change: the rollout makes a new one every
+        epoch.
+
+        Returns:
+            ``sample(obs)``: float32 array ``[obs_dim]`` -> float32 array ``[act_dim]``, not clipped; or
+            None when the hidden layers' activation is not one of ``NUMPY_ACTIVATIONS``, or a subclass
+            changed ``sample`` or ``mu_net``.
+        """
+        activation = NUMPY_ACTIVATIONS.get(type(self.mu_net.activation))
+        if activation is None or type(self).sample is not MLPGaussianActor.sample or type(self.mu_net) is not MLP:
+            return None    # a subclass that samples or maps observations its own way: its sample() is the truth
+        *hidden, last = [(layer.weight.detach().numpy(), layer.bias.detach().numpy())
+                         for layer in self.mu_net.layers]
+        with torch.no_grad():
+            std = torch.exp(self.log_std).numpy()
+        act_dim = std.shape[0]
+
+        def sample(obs):
+            x = obs
+            for weight, bias in hidden:
+                x = activation(weight @ x + bias)
+            mu = last[0] @ x + last[1]
+            return mu + std * torch.randn(act_dim).numpy()
+
+        return sample
+
+
+# The activations numpy_sampler can compute, by their nn.Module class.
+NUMPY_ACTIVATIONS = {nn.Tanh: np.tanh, nn.ReLU: lambda x: np.maximum(x, 0)}
+
 
 class MLPCritic(nn.Module):
     """The value function V(s): an MLP with one output, squeezed so that a batch gives shape ``[B]``."""
@@ -210,6 +252,18 @@ class MLPActorCritic(nn.Module):
             logp_a = pi.log_prob(a)
             v = self.v(obs)
         return a.numpy(), v.numpy(), logp_a.numpy()
+
+    def rollout_sampler(self):
+        """What the rollout of a single environment may call instead of ``act``: ``obs -> action`` in numpy.
+
+        The Gaussian policy's :meth:`MLPGaussianActor.numpy_sampler`: the same draw as ``act(obs)``, at a
+        third of the cost for one observation. None (the rollout then calls ``act``) for a categorical
+        policy, for the cases numpy_sampler declines, and for a subclass that overrides ``act``, whose own
+        way of acting must be the one used.
+        """
+        if type(self).act is not MLPActorCritic.act or not isinstance(self.pi, MLPGaussianActor):
+            return None
+        return self.pi.numpy_sampler()
 
     def act(self, obs, deterministic=False):
         """The action(s) to send to the environment for ``obs`` ``[obs_dim]`` or ``[B, obs_dim]``.
