@@ -183,14 +183,14 @@ class MLPGaussianActor(Actor):
                          for layer in self.mu_net.layers]
         with torch.no_grad():
             std = torch.exp(self.log_std).numpy()
-        act_dim = std.shape[0]
+        act_dim, dtype = std.shape[0], self.log_std.dtype    # randn_like(mu) in sample() draws this
 
         def sample(obs):
             x = obs
             for weight, bias in hidden:
                 x = activation(weight @ x + bias)
             mu = last[0] @ x + last[1]
-            return mu + std * torch.randn(act_dim).numpy()
+            return mu + std * torch.randn(act_dim, dtype=dtype).numpy()
 
         return sample
 
