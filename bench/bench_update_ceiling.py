@@ -72,6 +72,8 @@ def _layout(value):
         return Operand(value.shape, value.stride(), value.dtype)
     if isinstance(value, (list, tuple)):
         return [_layout(item) for item in value]
+    if isinstance(value, dict):
+        return {key: _layout(item) for key, item in value.items()}
     return value
 
 
@@ -86,7 +88,7 @@ class RecordOperators(TorchDispatchMode):
     def __torch_dispatch__(self, func, types, args=(), kwargs=None):
         kwargs = kwargs or {}
         if func in self.operators:
-            self.calls.append((func, _layout(list(args)), _layout(dict(kwargs))))
+            self.calls.append((func, _layout(list(args)), _layout(kwargs)))
         return func(*args, **kwargs)
 
 
@@ -194,11 +196,8 @@ def recorded(step, operators=MATRIX_PRODUCTS):
     return recorder.calls
 
 
-def env_step_ms(steps=3000):
-    """CPU ms of one raw ``env.step`` of Hopper-v5 with random actions (resets not counted)."""
-    env = gym.make(ENV_ID)
-    env.reset(seed=0)
-    env.action_space.seed(0)
+def env_step_ms(env, steps):
+    """CPU ms of one raw ``env.step`` of ``env`` (Hopper-v5) with random actions (resets not counted)."""
     actions = [env.action_space.sample() for _ in range(steps)]
     spent = 0.0
     for action in actions:
@@ -225,6 +224,9 @@ def measure(algo, blocks, steps):
             assert memory_bound, "no Adam step or polyak averaging recorded: have their operators changed?"
             variants["ours, products, Adam and polyak"] = replay(calls + memory_bound)[0]
     sb3_train = sb3_training(algo, untimed_steps=steps)
+    env = gym.make(ENV_ID)
+    env.reset(seed=0)
+    env.action_space.seed(0)
     chunk = max(50, steps // blocks // 50 * 50)      # whole update rounds of 50 steps
     times = {name: [] for name in list(variants) + ["SB3 training loop, per step", "raw env.step"]}
     for _ in range(blocks):
@@ -236,7 +238,7 @@ def measure(algo, blocks, steps):
                 step()
             times[name].append((time.thread_time() - start) / (5 * UPDATES_PER_CALL) * 1e3)
         times["SB3 training loop, per step"].append(sb3_train(chunk))
-        times["raw env.step"].append(env_step_ms(steps=500))
+        times["raw env.step"].append(env_step_ms(env, steps=500))
     ms = {name: statistics.median(values) for name, values in times.items()}
     print("%s, CPU ms per update (per step for the last two; medians of %d blocks): %s" % (
         algo.upper(), blocks, ", ".join("%s %.2f" % item for item in ms.items())))
