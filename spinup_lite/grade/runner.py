@@ -194,6 +194,30 @@ def load_submission(job_dir, submission):
         return dict(pickle.load(f))
 
 
+def submission_path_of(job):
+    """The real path of the submission's file in the job folder, or None for notebook objects."""
+    path = job["submission"].get("path")
+    return os.path.realpath(path) if path else None
+
+
+def load_and_report(job_dir, job, guard):
+    """Load the submission and write the load message (with what ``guard`` refused meanwhile).
+
+    Returns:
+        the submission's names (see :func:`load_submission`), or None when loading failed (the message says why).
+    """
+    from spinup_lite.grade import transport
+
+    try:
+        namespace = load_submission(job_dir, job["submission"])
+    except BaseException as exc:  # noqa: B036 -- anything, including SystemExit, is the submission's fault
+        error = describe_exception(exc, submission_path_of(job))
+        transport.write_message(job_dir, LOAD_MESSAGE, dict(ok=False, error=error, guard=list(guard.attempts)))
+        return None
+    transport.write_message(job_dir, LOAD_MESSAGE, dict(ok=True, guard=list(guard.attempts)))
+    return namespace
+
+
 def run_check(job_dir, job, index, namespace, guard, submission_path):
     """Run check ``index`` in this (freshly forked) process, in its own work folder, and write its result."""
     from spinup_lite.grade import probes, transport
@@ -267,16 +291,10 @@ def main(argv=None):
 
     guard = WriteGuard([job_dir], job["package_root"], read_only_roots=[os.path.join(job_dir, CASES_FOLDER)])
     sys.addaudithook(guard)
-    submission_path = job["submission"].get("path")
-    submission_path = os.path.realpath(submission_path) if submission_path else None
-
-    try:
-        namespace = load_submission(job_dir, job["submission"])
-    except BaseException as exc:  # noqa: B036 -- anything, including SystemExit, is the submission's fault
-        error = describe_exception(exc, submission_path)
-        transport.write_message(job_dir, LOAD_MESSAGE, dict(ok=False, error=error, guard=list(guard.attempts)))
+    submission_path = submission_path_of(job)
+    namespace = load_and_report(job_dir, job, guard)
+    if namespace is None:
         return 0
-    transport.write_message(job_dir, LOAD_MESSAGE, dict(ok=True, guard=list(guard.attempts)))
     wait_for_cases(job_dir)
     run_checks(job_dir, job, indices, namespace, guard, submission_path)
     return 0

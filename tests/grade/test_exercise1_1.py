@@ -8,8 +8,8 @@ from grade_test_helpers import REPO_ROOT, by_name
 from spinup_lite.grade import grade_file
 
 
-def test_forgetting_the_log_std_term_is_named(submit):
-    report = submit("1.1", """
+def test_forgetting_the_log_std_term_is_named(submit_checks):
+    report = submit_checks("1.1", """
         import math, torch
         def gaussian_likelihood(x, mu, log_std):
             return (-0.5 * (((x - mu) / torch.exp(log_std)) ** 2 + math.log(2 * math.pi))).sum(-1)
@@ -20,8 +20,8 @@ def test_forgetting_the_log_std_term_is_named(submit):
     assert "batch element" in first.message and "expected" in first.message
 
 
-def test_missing_constant_is_named(submit):
-    report = submit("1.1", """
+def test_missing_constant_is_named(submit_checks):
+    report = submit_checks("1.1", """
         import torch
         def gaussian_likelihood(x, mu, log_std):
             return (-0.5 * ((x - mu) / torch.exp(log_std)) ** 2 - log_std).sum(-1)
@@ -30,8 +30,8 @@ def test_missing_constant_is_named(submit):
     assert "constant -0.5*log(2*pi)" in report.results[0].message
 
 
-def test_summing_over_the_wrong_axis_reports_the_shape(submit):
-    report = submit("1.1", """
+def test_summing_over_the_wrong_axis_reports_the_shape(submit_checks):
+    report = submit_checks("1.1", """
         import math, torch
         def gaussian_likelihood(x, mu, log_std):
             return (-0.5 * (((x - mu) / torch.exp(log_std)) ** 2 + 2 * log_std + math.log(2 * math.pi))).sum(0)
@@ -43,8 +43,8 @@ def test_summing_over_the_wrong_axis_reports_the_shape(submit):
     assert not by_name(report)["batch of one"].passed
 
 
-def test_numpy_round_trip_loses_the_gradient(submit):
-    report = submit("1.1", """
+def test_numpy_round_trip_loses_the_gradient(submit_checks):
+    report = submit_checks("1.1", """
         import math, torch
         def gaussian_likelihood(x, mu, log_std):
             x, mu, log_std = (t.detach().numpy() for t in (x, mu, log_std))
@@ -58,11 +58,11 @@ def test_numpy_round_trip_loses_the_gradient(submit):
     assert "no gradient reached mu" in results["gradients flow back to mu and log_std"].message
 
 
-def test_hard_coded_public_answer_fails_the_hidden_checks(submit):
+def test_hard_coded_public_answer_fails_the_hidden_checks(submit_checks):
     from spinup_lite.grade import ex1_1, public_checks
 
     expected, _, _ = ex1_1.reference(public_checks.PUBLIC["1.1"][0].make_case(None))
-    report = submit("1.1", """
+    report = submit_checks("1.1", """
         import torch
         ANSWER = %r
         def gaussian_likelihood(x, mu, log_std):
@@ -73,8 +73,8 @@ def test_hard_coded_public_answer_fails_the_hidden_checks(submit):
     assert all(not r.passed for r in report.results if r.hidden)
 
 
-def test_returning_a_numpy_array_is_a_type_error_message(submit):
-    report = submit("1.1", """
+def test_returning_a_numpy_array_is_a_type_error_message(submit_checks):
+    report = submit_checks("1.1", """
         import numpy as np
         def gaussian_likelihood(x, mu, log_std):
             return np.zeros(x.shape[0])
@@ -122,8 +122,8 @@ def _extreme_cases(count):
     return check, [check.make_case(np.random.default_rng(seed)) for seed in range(count)]
 
 
-def test_a_stabilising_epsilon_of_the_original_course_gets_full_marks(submit):
-    report = submit("1.1", ORIGINAL_COURSE_EPS, seed=0)
+def test_a_stabilising_epsilon_of_the_original_course_gets_full_marks(submit_checks):
+    report = submit_checks("1.1", ORIGINAL_COURSE_EPS, seed=0)
     assert report.full_marks and report.score == 10, report.text()
     assert "what adding up to 1e-07 to the standard deviations changes" in by_name(report)[EXTREME].message
 
@@ -151,8 +151,8 @@ def test_the_epsilon_tolerance_admits_small_epsilons_on_every_draw_and_names_lar
     assert plain_failures > 0, "1e-8 never needed the allowance: the test no longer shows why it exists"
 
 
-def test_a_really_unstable_answer_still_fails_the_extreme_check(submit):
-    report = submit("1.1", UNSTABLE, seed=0)
+def test_a_really_unstable_answer_still_fails_the_extreme_check(submit_checks):
+    report = submit_checks("1.1", UNSTABLE, seed=0)
     results = by_name(report)
     assert not results[EXTREME].passed and "non-finite value" in results[EXTREME].message, report.text()
     assert all(r.passed for r in report.results if r.name != EXTREME), report.text()

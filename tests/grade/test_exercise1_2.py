@@ -20,8 +20,8 @@ def test_reference_solution_passes_every_structural_check():
     assert report.skipped_points == 5 and not report.full_marks     # the training check is not counted
 
 
-def test_log_std_as_a_plain_tensor_is_caught(submit):
-    report = submit("1.2", solution_with("self.log_std = nn.Parameter(torch.full((act_dim,), -0.5))",
+def test_log_std_as_a_plain_tensor_is_caught(submit_checks):
+    report = submit_checks("1.2", solution_with("self.log_std = nn.Parameter(torch.full((act_dim,), -0.5))",
                                          "self.log_std = torch.full((act_dim,), -0.5)"),
                     skip_training=True)
     results = by_name(report)
@@ -31,8 +31,8 @@ def test_log_std_as_a_plain_tensor_is_caught(submit):
     assert results["step(obs) and act(obs, deterministic=True)"].passed
 
 
-def test_log_prob_not_summed_over_actions_is_caught(submit):
-    report = submit("1.2", solution_with("return pi.log_prob(act).sum(dim=-1)", "return pi.log_prob(act)"),
+def test_log_prob_not_summed_over_actions_is_caught(submit_checks):
+    report = submit_checks("1.2", solution_with("return pi.log_prob(act).sum(dim=-1)", "return pi.log_prob(act)"),
                     skip_training=True)
     message = by_name(report)["pi(obs, act): diagonal Gaussian log-probabilities of shape [batch]"].message
     assert "expected shape [16], got shape [16, 3]" in message and "Sum the log-probabilities" in message
@@ -41,8 +41,8 @@ def test_log_prob_not_summed_over_actions_is_caught(submit):
     assert "expected shape [12], got shape [12, 1]" in single
 
 
-def test_state_dependent_std_is_caught(submit):
-    report = submit("1.2", solution_with("return Normal(self.mu_net(obs), torch.exp(self.log_std))",
+def test_state_dependent_std_is_caught(submit_checks):
+    report = submit_checks("1.2", solution_with("return Normal(self.mu_net(obs), torch.exp(self.log_std))",
                                          "mu = self.mu_net(obs)\n"
                                          "        return Normal(mu, torch.exp(self.log_std) * (1 + mu.abs()))"),
                     skip_training=True)

@@ -16,8 +16,8 @@ def solution_with(old, new):
     return edited_source(SOLUTION, old, new)
 
 
-def test_q_values_of_shape_batch_by_one_are_caught(submit):
-    report = submit("1.3", solution_with(
+def test_q_values_of_shape_batch_by_one_are_caught(submit_checks):
+    report = submit_checks("1.3", solution_with(
         'q1 = ac.q1(data["obs"], data["act"])                                       # [B]',
         'q1 = ac.q1(data["obs"], data["act"]).unsqueeze(-1)'))
     failed = by_name(report)[LOSS_Q_CHECK]
@@ -27,8 +27,8 @@ def test_q_values_of_shape_batch_by_one_are_caught(submit):
     assert by_name(report)["compute_loss_q: batch of one"].passed
 
 
-def test_target_with_batch_by_one_q_values_reports_the_broadcast_shape(submit):
-    report = submit("1.3", solution_with(
+def test_target_with_batch_by_one_q_values_reports_the_broadcast_shape(submit_checks):
+    report = submit_checks("1.3", solution_with(
         "ac_targ.q2(data[\"obs2\"], act_next))  # [B]",
         "ac_targ.q2(data[\"obs2\"], act_next)).unsqueeze(-1)"))
     failed = by_name(report)[TARGET_CHECK]
@@ -36,8 +36,8 @@ def test_target_with_batch_by_one_q_values_reports_the_broadcast_shape(submit):
     assert "broadcast" in failed.message
 
 
-def test_missing_noise_clip_is_named(submit):
-    report = submit("1.3", solution_with(
+def test_missing_noise_clip_is_named(submit_checks):
+    report = submit_checks("1.3", solution_with(
         "smoothing = torch.clamp(target_noise * epsilon, -noise_clip, noise_clip)",
         "smoothing = target_noise * epsilon"))
     results = by_name(report)
@@ -46,25 +46,25 @@ def test_missing_noise_clip_is_named(submit):
     assert results["compute_loss_pi: value, and gradients reach pi"].passed
 
 
-def test_using_max_instead_of_min_is_named(submit):
-    report = submit("1.3", solution_with("q_next = torch.min(", "q_next = torch.max("))
+def test_using_max_instead_of_min_is_named(submit_checks):
+    report = submit_checks("1.3", solution_with("q_next = torch.min(", "q_next = torch.max("))
     assert "maximum of the two target Q-values" in by_name(report)[TARGET_CHECK].message
 
 
-def test_missing_done_mask_is_named(submit):
-    report = submit("1.3", solution_with('gamma * (1 - data["done"]) * q_next', "gamma * q_next"))
+def test_missing_done_mask_is_named(submit_checks):
+    report = submit_checks("1.3", solution_with('gamma * (1 - data["done"]) * q_next', "gamma * q_next"))
     failed = by_name(report)["compute_target: terminal transitions (done = 1) do not bootstrap"]
     assert "(1 - done) mask" in failed.message
 
 
-def test_target_with_gradient_is_caught(submit):
-    report = submit("1.3", solution_with("    with torch.no_grad():\n        mu_next", "    if True:\n        mu_next"))
+def test_target_with_gradient_is_caught(submit_checks):
+    report = submit_checks("1.3", solution_with("    with torch.no_grad():\n        mu_next", "    if True:\n        mu_next"))
     results = by_name(report)
     assert results[TARGET_CHECK].passed
     assert "requires_grad=True" in results["compute_target: the target carries no gradient"].message
 
 
-def test_policy_loss_without_minus_sign_is_named(submit):
-    report = submit("1.3", solution_with('return -ac.q1(data["obs"], ac.pi(data["obs"])).mean()',
+def test_policy_loss_without_minus_sign_is_named(submit_checks):
+    report = submit_checks("1.3", solution_with('return -ac.q1(data["obs"], ac.pi(data["obs"])).mean()',
                                          'return ac.q1(data["obs"], ac.pi(data["obs"])).mean()'))
     assert "forget the minus sign" in by_name(report)["compute_loss_pi: value, and gradients reach pi"].message
