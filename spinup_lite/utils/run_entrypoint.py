@@ -97,9 +97,10 @@ def main(argv=None):
     from spinup_lite.utils.errors import UserError
 
     if args.num_cpu > 1:
-        from spinup_lite.utils import parallel
+        # parallel.fork, from the module that imports no torch: this process only waits for its copies.
+        from spinup_lite.utils.relaunch import fork
 
-        parallel.fork(args.num_cpu, hold_sigint=True)  # the launching process waits here for its copies, then exits
+        fork(args.num_cpu, hold_sigint=True)  # the launching process waits here for its copies, then exits
 
     try:
         thunk = decode_thunk(args.encoded_thunk)

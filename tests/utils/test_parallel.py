@@ -24,6 +24,16 @@ def test_fork_is_a_no_op_for_one_process():
     parallel.fork(1)  # would exit the test process otherwise
 
 
+def test_fork_is_parallels_and_its_module_imports_no_torch():
+    """run_entrypoint's launcher of --num_cpu N imports fork from relaunch so that it never loads torch."""
+    from spinup_lite.utils import relaunch
+
+    assert parallel.fork is relaunch.fork
+    probe = "import sys; import spinup_lite.utils.relaunch; print(sorted(m for m in sys.modules if m == 'torch'))"
+    result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    assert result.stdout.strip() == "[]"
+
+
 WORKER = textwrap.dedent("""
     import sys, json, numpy as np, torch
     from torch import nn

@@ -3,6 +3,7 @@ import json
 import os
 import os.path as osp
 import re
+import sys
 
 import pytest
 import torch
@@ -19,9 +20,15 @@ def _recording_thunk(fail=False):
     def thunk(env_fn=None, logger_kwargs=None, **kwargs):
         if fail:
             raise RuntimeError("this fake run breaks")
+        try:   # whether the parent process has torch's library loaded (None where /proc cannot tell)
+            with open("/proc/%d/maps" % os.getppid()) as f:
+                parent_loaded_torch = "libtorch" in f.read()
+        except OSError:
+            parent_loaded_torch = None
         record = dict(kwargs, logger_kwargs=logger_kwargs,
                       env_id=env_fn().spec.id if env_fn is not None else None,
-                      rank=os.environ.get("RANK"), world_size=os.environ.get("WORLD_SIZE"))
+                      rank=os.environ.get("RANK"), world_size=os.environ.get("WORLD_SIZE"),
+                      parent_loaded_torch=parent_loaded_torch)
         record = {key: (value.__name__ if isinstance(value, type) else value) for key, value in record.items()}
         os.makedirs(logger_kwargs["output_dir"], exist_ok=True)
         name = "kwargs%s.json" % (os.environ.get("RANK") or "")
@@ -309,6 +316,9 @@ def test_call_experiment_with_two_processes(tmp_path):
     ranks = sorted(_read(output_dir, "kwargs%d.json" % rank)["rank"] for rank in (0, 1))
     assert ranks == ["0", "1"]
     assert _read(output_dir, "kwargs0.json")["world_size"] == "2"
+    # The process that started the two (run_entrypoint's, which only waits for them) never imported torch.
+    if sys.platform.startswith("linux"):
+        assert _read(output_dir, "kwargs0.json")["parent_loaded_torch"] is False
 
 
 def test_num_cpu_auto_and_bad_values(monkeypatch):
