@@ -203,7 +203,7 @@ def collect_epoch(envs, ac, buf, logger, max_ep_len):
     bootstrapped but not logged, because its partial return would drag the average down.
 
     Each step evaluates the policy once, on the observations of all environments together, and only
-    *samples* actions (``ac.act``; with one environment, the default Gaussian policy's numpy sampler,
+    *samples* actions (``ac.act``; with one environment, the default policies' numpy sampler,
     ``ac.rollout_sampler()``, which draws the same actions for less). The value estimates and
     log-probabilities the update needs are computed once per trajectory, as one batch, when it ends: the
     networks do not change during the epoch, so the numbers are the same, and one batched pass costs far
@@ -238,10 +238,11 @@ def collect_epoch(envs, ac, buf, logger, max_ep_len):
     obs_of_env = [obs_tensor] if n_envs == 1 else list(obs_tensor)  # environment i's row, as a tensor
     action_shape = (n_envs,) + action_space.shape
     vvals = []
-    # One environment: the default Gaussian policy draws each action with numpy, for about a third of the
-    # cost of PyTorch's ten small operations (the same draw: MLPGaussianActor.numpy_sampler). Made once per
-    # epoch, while the policy stays fixed. Any other actor-critic acts through its act(), and so do float64
-    # observations (the debugging atlas's bug must reach the network as it would).
+    # One environment: the default policies draw each action with numpy, for about a third of the cost of
+    # PyTorch's small operations (the same draw: the numpy_sampler of MLPGaussianActor and of
+    # MLPCategoricalActor). Made once per epoch, while the policy stays fixed. Any other actor-critic acts
+    # through its act(), and so do float64 observations (the debugging atlas's bug must reach the network as
+    # it would).
     act = ac.act
     numpy_sampler = None
     if n_envs == 1 and obs_tensor.dtype == torch.float32 and hasattr(ac, "rollout_sampler"):

@@ -218,6 +218,27 @@ def test_the_numpy_sampler_draws_what_act_draws_from_the_same_random_numbers(act
     np.testing.assert_allclose(shifted, ac.act(observations[0]), rtol=1e-5, atol=1e-5)
 
 
+@pytest.mark.parametrize("n_actions, activation", [(2, torch.nn.Tanh), (5, torch.nn.ReLU)])
+def test_the_categorical_numpy_sampler_draws_what_act_draws_from_the_same_random_numbers(n_actions, activation):
+    torch.manual_seed(0)
+    ac = core.MLPActorCritic(BOX_OBS, spaces.Discrete(n_actions), hidden_sizes=(16, 16), activation=activation)
+    sampler = ac.rollout_sampler()
+    observations = torch.randn(2000, 5) * 3   # spread out, so that some actions are nearly certain
+    torch.manual_seed(1)
+    by_torch = np.array([ac.act(obs) for obs in observations])
+    state_after_torch = torch.get_rng_state()
+    torch.manual_seed(1)
+    by_numpy = np.array([sampler(obs.numpy()) for obs in observations])
+    assert by_numpy.dtype == by_torch.dtype == np.int64
+    assert set(by_torch) == set(range(n_actions))   # every action drawn: the comparison below means something
+    np.testing.assert_array_equal(by_numpy, by_torch)
+    assert torch.equal(torch.get_rng_state(), state_after_torch)
+    # Views of the weights: a large enough change of the last bias makes action 0 (nearly) certain at once.
+    with torch.no_grad():
+        ac.pi.logits_net.layers[-1].bias[0] += 100.0
+    assert {int(sampler(obs.numpy())) for obs in observations[:20]} == {0}
+
+
 def test_the_rollout_sampler_is_declined_where_it_would_not_compute_act():
     class OwnAct(core.MLPActorCritic):
         def act(self, obs, deterministic=False):
@@ -227,19 +248,28 @@ def test_the_rollout_sampler_is_declined_where_it_would_not_compute_act():
         def sample(self, obs):
             return super().sample(obs) * 2
 
-    assert core.MLPActorCritic(BOX_OBS, spaces.Discrete(2)).rollout_sampler() is None   # categorical
+    class OwnCategoricalSample(core.MLPCategoricalActor):
+        def sample(self, obs):
+            return 1 - super().sample(obs)
+
     assert core.MLPActorCritic(BOX_OBS, BOX_ACT, activation=torch.nn.ELU).rollout_sampler() is None
+    assert core.MLPActorCritic(BOX_OBS, spaces.Discrete(2), activation=torch.nn.ELU).rollout_sampler() is None
+    categorical = core.MLPActorCritic(BOX_OBS, spaces.Discrete(2))
+    assert categorical.rollout_sampler() is not None
+    categorical.pi = OwnCategoricalSample(5, 2, (8,), torch.nn.Tanh)
+    assert categorical.rollout_sampler() is None
     assert OwnAct(BOX_OBS, BOX_ACT).rollout_sampler() is None
     ac = core.MLPActorCritic(BOX_OBS, BOX_ACT)
     ac.pi = OwnSample(5, 3, (8,), torch.nn.Tanh)
     assert ac.rollout_sampler() is None
 
 
-def test_a_one_environment_rollout_samples_with_numpy_and_several_environments_with_act():
+@pytest.mark.parametrize("env_id, obs_dim", [("Pendulum-v1", 3), ("CartPole-v1", 4)])
+def test_a_one_environment_rollout_samples_with_numpy_and_several_environments_with_act(env_id, obs_dim):
     acted_on = []
 
     def one_rollout(num_envs):
-        envs = [gym.make("Pendulum-v1") for _ in range(num_envs)]
+        envs = [gym.make(env_id) for _ in range(num_envs)]
         for i, env in enumerate(envs):
             env.reset(seed=i)
         ac = core.MLPActorCritic(envs[0].observation_space, envs[0].action_space, hidden_sizes=(8,))
@@ -255,7 +285,7 @@ def test_a_one_environment_rollout_samples_with_numpy_and_several_environments_w
     assert acted_on == []          # one environment: the numpy sampler, never act()
     assert np.isfinite(buf.act_buf).all() and np.abs(buf.act_buf).max() > 0
     one_rollout(2)
-    assert acted_on == [(2, 3)] * 20
+    assert acted_on == [(2, obs_dim)] * 20
 
 
 def test_gaussian_sampling_has_the_policy_std():

@@ -67,6 +67,30 @@ class MLP(nn.Module):
         return affine(last, x)
 
 
+def numpy_forward(mlp):
+    """``mlp``'s forward pass for one input, computed with numpy: a function ``x -> output``.
+
+    What the numpy samplers of the two actors share (see :meth:`MLPGaussianActor.numpy_sampler` for why).
+    The weights are numpy views of the parameters' memory, read when the function runs, so an in-place update
+    of the parameters is seen at once.
+
+    Returns:
+        float32 array ``[sizes[0]]`` -> float32 array ``[sizes[-1]]``; or None when ``mlp`` is not a plain
+        :class:`MLP` or its activation is not one of ``NUMPY_ACTIVATIONS``.
+    """
+    activation = NUMPY_ACTIVATIONS.get(type(mlp.activation))
+    if activation is None or type(mlp) is not MLP:
+        return None
+    *hidden, last = [(layer.weight.detach().numpy(), layer.bias.detach().numpy()) for layer in mlp.layers]
+
+    def forward(x):
+        for weight, bias in hidden:
+            x = activation(weight @ x + bias)
+        return last[0] @ x + last[1]
+
+    return forward
+
+
 class Actor(nn.Module):
     """Base class of the policies: subclasses say how to build the action distribution.
 
@@ -124,6 +148,35 @@ class MLPCategoricalActor(Actor):
         probs = torch.softmax(self.logits_net(obs), dim=-1)
         return torch.multinomial(probs.reshape(-1, probs.shape[-1]), 1).reshape(probs.shape[:-1])
 
+    def numpy_sampler(self):
+        """``sample`` for one observation, computed with numpy: a function ``obs -> action``.
+
+        The same draw: for one sample, ``torch.multinomial`` picks ``argmax(probs / q)`` with ``q`` drawn
+        from an exponential distribution, ``Exp(1)``, one number per action, by PyTorch's generator (a way of
+        sampling from a categorical distribution). This does the same, drawing ``q`` with
+        ``torch.empty(n).exponential_(1)``, so a seeded run samples the same actions and leaves the generator
+        in the same state. Only the softmax is numpy's, which may round the last bit differently: two actions
+        whose ``probs / q`` agree to the last bit could then swap, which a seeded test has not met.
+        As for the Gaussian sampler, it stays right only while the parameters do not change.
+
+        Returns:
+            ``sample(obs)``: float32 array ``[obs_dim]`` -> the action, a numpy integer; or None when
+            :func:`numpy_forward` declines ``logits_net``, or a subclass changed ``sample``.
+        """
+        logits_of = numpy_forward(self.logits_net)
+        if logits_of is None or type(self).sample is not MLPCategoricalActor.sample:
+            return None
+        last = self.logits_net.layers[-1]
+        n_actions, dtype = last.out_features, last.weight.dtype    # the shape and dtype of sample()'s probs
+
+        def sample(obs):
+            logits = logits_of(obs)
+            probs = np.exp(logits - logits.max())
+            probs /= probs.sum()
+            return np.argmax(probs / torch.empty(n_actions, dtype=dtype).exponential_(1).numpy())
+
+        return sample
+
     def mode(self, obs):
         """The most likely action (argmax of the logits), ``[B]`` or a scalar tensor."""
         return self.logits_net(obs).argmax(dim=-1)
@@ -167,30 +220,24 @@ class MLPGaussianActor(Actor):
         The same draw: the noise is still ``torch.randn``'s, from PyTorch's generator, so a seeded run
         samples the same numbers; only the mean may differ in its last bits, because numpy's
         matrix-vector product adds up in another order. The weights are numpy views of the parameters'
-        memory, read when the sampler runs; the standard deviation is taken once, when it is made. So the
-        sampler stays right only while the parameters do not change: the rollout makes a new one every
-        epoch.
+        memory, read when the sampler runs (:func:`numpy_forward`); the standard deviation is taken once, when
+        it is made. So the sampler stays right only while the parameters do not change: the rollout makes a
+        new one every epoch.
 
         Returns:
             ``sample(obs)``: float32 array ``[obs_dim]`` -> float32 array ``[act_dim]``, not clipped; or
-            None when the hidden layers' activation is not one of ``NUMPY_ACTIVATIONS``, or a subclass
-            changed ``sample`` or ``mu_net``.
+            None when :func:`numpy_forward` declines ``mu_net`` (another activation or network), or a subclass
+            changed ``sample``.
         """
-        activation = NUMPY_ACTIVATIONS.get(type(self.mu_net.activation))
-        if activation is None or type(self).sample is not MLPGaussianActor.sample or type(self.mu_net) is not MLP:
+        mu_of = numpy_forward(self.mu_net)
+        if mu_of is None or type(self).sample is not MLPGaussianActor.sample:
             return None    # a subclass that samples or maps observations its own way: its sample() is the truth
-        *hidden, last = [(layer.weight.detach().numpy(), layer.bias.detach().numpy())
-                         for layer in self.mu_net.layers]
         with torch.no_grad():
             std = torch.exp(self.log_std).numpy()
         act_dim, dtype = std.shape[0], self.log_std.dtype    # randn_like(mu) in sample() draws this
 
         def sample(obs):
-            x = obs
-            for weight, bias in hidden:
-                x = activation(weight @ x + bias)
-            mu = last[0] @ x + last[1]
-            return mu + std * torch.randn(act_dim, dtype=dtype).numpy()
+            return mu_of(obs) + std * torch.randn(act_dim, dtype=dtype).numpy()
 
         return sample
 
@@ -256,12 +303,14 @@ class MLPActorCritic(nn.Module):
     def rollout_sampler(self):
         """What the rollout of a single environment may call instead of ``act``: ``obs -> action`` in numpy.
 
-        The Gaussian policy's :meth:`MLPGaussianActor.numpy_sampler`: the same draw as ``act(obs)``, at a
-        third of the cost for one observation. None (the rollout then calls ``act``) for a categorical
-        policy, for the cases numpy_sampler declines, and for a subclass that overrides ``act``, whose own
-        way of acting must be the one used.
+        The policy's ``numpy_sampler`` (:meth:`MLPGaussianActor.numpy_sampler`,
+        :meth:`MLPCategoricalActor.numpy_sampler`): the same draw as ``act(obs)``, for a fraction of the cost
+        for one observation. None (the rollout then calls ``act``) for the cases numpy_sampler declines, for
+        another kind of policy, and for a subclass that overrides ``act``, whose own way of acting must be
+        the one used.
         """
-        if type(self).act is not MLPActorCritic.act or not isinstance(self.pi, MLPGaussianActor):
+        if type(self).act is not MLPActorCritic.act or not isinstance(self.pi, (MLPGaussianActor,
+                                                                              MLPCategoricalActor)):
             return None
         return self.pi.numpy_sampler()
 
