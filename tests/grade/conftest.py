@@ -47,10 +47,11 @@ def submit_checks(submit, monkeypatch):
             job = json.load(f)
         guard = runner.WriteGuard([job_dir], job["package_root"])   # never installed: it records nothing
         start = os.getcwd()
+        submission_path = runner.submission_path_of(job)
         try:
             namespace = runner.load_and_report(job_dir, job, guard)
             for index in indices if namespace is not None else ():
-                runner.run_check(job_dir, job, index, namespace, guard, runner.submission_path_of(job))
+                runner.run_check(job_dir, job, index, namespace, guard, submission_path)
         finally:
             os.chdir(start)   # run_check works in the check's folder
         return 0, None, False

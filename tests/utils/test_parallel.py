@@ -29,9 +29,9 @@ def test_fork_is_parallels_and_its_module_imports_no_torch():
     from spinup_lite.utils import relaunch
 
     assert parallel.fork is relaunch.fork
-    probe = "import sys; import spinup_lite.utils.relaunch; print(sorted(m for m in sys.modules if m == 'torch'))"
+    probe = "import sys; import spinup_lite.utils.relaunch; print('torch' in sys.modules)"
     result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
-    assert result.stdout.strip() == "[]"
+    assert result.stdout.strip() == "False"
 
 
 WORKER = textwrap.dedent("""
